@@ -1,0 +1,52 @@
+"""The ``truckcool`` command: one group, a module per subcommand family.
+
+Every :class:`~truckcool.errors.InputError` raised below a command is printed as a one-line
+``error: ...`` on stderr with exit status 2 and no traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from truckcool.errors import InputError
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="truckcool")
+def cli() -> None:
+    """truckcool: predictive thermal management of a fuel-cell truck's MT cooling circuit."""
+
+
+def _register() -> None:
+    # Each subcommand family lives in its own module and is added here.
+    pass
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit status."""
+    _register()
+    try:
+        cli.main(args=argv, prog_name="truckcool", standalone_mode=False)
+    except InputError as err:
+        click.echo(f"error: {err}", err=True)
+        return 2
+    except click.exceptions.Abort:
+        click.echo("aborted", err=True)
+        return 130
+    except click.ClickException as err:
+        err.show()
+        return err.exit_code
+    except click.exceptions.Exit as err:
+        return err.exit_code
+    return 0
+
+
+def run() -> None:
+    """Console-script wrapper: exit with :func:`main`'s status."""
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    run()

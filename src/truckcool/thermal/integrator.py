@@ -1,0 +1,54 @@
+"""Stepping the stiff circuit model: a linearly implicit Rosenbrock scheme on CasADi graphs.
+
+The oil node has a time constant near 0.5-1 s and the radiator coolant node a few seconds while
+the motor's is 192 s (SPEC 4), so explicit schemes need tiny steps. We use the 4-stage, 4th-order
+Kaps-Rentrop/Rosenbrock method with Shampine's A-stable coefficients (Hairer & Wanner,
+Solving ODEs II, IV.7; the "stiff" routine of Numerical Recipes). It needs no Newton iteration
+(one Jacobian and one 5x5 linear system per substep), is a plain expression graph (cheap,
+exactly differentiable for the NMPC and the identification, usable inside ``mapaccum``), and
+at 1 s substeps stays within 0.002 K of a BDF reference at rtol 1e-10 over 10 s from states far
+from equilibrium (tests/test_plant_stepping.py). Inputs are held constant over a step.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from truckcool.thermal.model import N_U, N_X, model
+
+# Shampine's parameter set for the 4-stage Kaps-Rentrop scheme (3 function evaluations).
+GAMMA = 0.5
+A21, A31, A32 = 2.0, 48.0 / 25.0, 6.0 / 25.0
+C21, C31, C32 = -8.0, 372.0 / 25.0, 12.0 / 5.0
+C41, C42, C43 = -112.0 / 125.0, -54.0 / 125.0, -2.0 / 5.0
+B1, B2, B3, B4 = 19.0 / 9.0, 1.0 / 2.0, 25.0 / 108.0, 125.0 / 108.0
+
+
+def rosenbrock_step_expr(f, jac_x, x, u, p, h):
+    """One Rosenbrock step of ``xdot = f(x, u, p)`` of length ``h`` (expressions in and out).
+
+    ``jac_x(x, u, p)`` is the Jacobian of ``f`` with respect to ``x``. The 5x5 iteration matrix
+    is inverted once and reused by the four stages.
+    """
+    f0 = f(x, u, p)
+    w_inv = ca.inv(ca.DM.eye(N_X) / (GAMMA * h) - jac_x(x, u, p))
+    g1 = w_inv @ f0
+    g2 = w_inv @ (f(x + A21 * g1, u, p) + C21 * g1 / h)
+    f3 = f(x + A31 * g1 + A32 * g2, u, p)
+    g3 = w_inv @ (f3 + (C31 * g1 + C32 * g2) / h)
+    g4 = w_inv @ (f3 + (C41 * g1 + C42 * g2 + C43 * g3) / h)
+    return x + B1 * g1 + B2 * g2 + B3 * g3 + B4 * g4
+
+
+def step_function(n_substeps: int, name: str = "circuit_step") -> ca.Function:
+    """``F(x, u, p, dt) -> x_next``: ``n_substeps`` Rosenbrock steps of dt / n_substeps each."""
+    m = model()
+    x = ca.SX.sym("x", N_X)
+    u = ca.SX.sym("u", N_U)
+    p = ca.SX.sym("p", m.p.numel())
+    dt = ca.SX.sym("dt")
+    h = dt / n_substeps
+    xk = x
+    for _ in range(n_substeps):
+        xk = rosenbrock_step_expr(m.f, m.jac_x, xk, u, p, h)
+    return ca.Function(name, [x, u, p, dt], [xk], ["x", "u", "p", "dt"], ["x_next"])
