@@ -21,7 +21,9 @@ def cli() -> None:
 
 def _register() -> None:
     # Each subcommand family lives in its own module and is added here.
-    pass
+    from truckcool.cli import simulate_cmd
+
+    cli.add_command(simulate_cmd.simulate)
 
 
 def main(argv: list[str] | None = None) -> int:

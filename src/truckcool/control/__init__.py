@@ -5,5 +5,8 @@ of Table 10, the two PI loops of Table 11, and the NMPC of Eqs. 35-36.
 """
 
 from truckcool.control.base import DISTURBANCE_NAMES, Command, Controller, Measurement
+from truckcool.control.pi import PIController, PISettings
+from truckcool.control.rule_based import RuleBasedController, RuleBasedSettings
 
-__all__ = ["Command", "Controller", "Measurement", "DISTURBANCE_NAMES"]
+__all__ = ["Command", "Controller", "Measurement", "DISTURBANCE_NAMES", "PIController",
+           "PISettings", "RuleBasedController", "RuleBasedSettings"]

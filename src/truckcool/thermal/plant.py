@@ -36,6 +36,32 @@ def _roll(n_substeps: int, n_steps: int) -> ca.Function:
     return _compiled_step(n_substeps).mapaccum("roll", n_steps, [0], [0])
 
 
+class BufferedStep:
+    """Low-overhead repeated calls of one step function (CasADi's zero-copy buffers).
+
+    ``stepper(x, u)`` returns the next state in a buffer that the next call overwrites: copy it
+    if you keep it. About 30x cheaper per call than calling the Function with numpy arrays,
+    which is what a 1 s closed loop over a 9.7 h day needs.
+    """
+
+    def __init__(self, fun: ca.Function, p: np.ndarray, dt_s: float):
+        self._x = np.zeros(N_X)
+        self._u = np.zeros(N_U)
+        self._p = np.ascontiguousarray(p, dtype=float)
+        self._dt = np.array([float(dt_s)])
+        self._out = np.zeros(N_X)
+        self._buf, self._eval = fun.buffer()
+        for i, arr in enumerate((self._x, self._u, self._p, self._dt)):
+            self._buf.set_arg(i, memoryview(arr))
+        self._buf.set_res(0, memoryview(self._out))
+
+    def __call__(self, x, u) -> np.ndarray:
+        self._x[:] = x
+        self._u[:] = u
+        self._eval()
+        return self._out
+
+
 class Plant:
     """The MT circuit as a simulated plant.
 
@@ -64,6 +90,10 @@ class Plant:
     def step_function(self, dt_s: float) -> ca.Function:
         """The compiled ``F(x, u, p, dt)`` used for intervals of ``dt_s``."""
         return _compiled_step(self.substeps(dt_s))
+
+    def stepper(self, dt_s: float) -> BufferedStep:
+        """A fast repeated stepper for intervals of ``dt_s`` (see :class:`BufferedStep`)."""
+        return BufferedStep(self.step_function(dt_s), np.asarray(self.p).ravel(), dt_s)
 
     def step(self, x, u, dt_s: float) -> np.ndarray:
         """State after ``dt_s`` seconds with the input ``u`` held constant."""

@@ -1,0 +1,104 @@
+"""``truckcool simulate``: one closed-loop run, files and a summary out."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import click
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.table import Table
+
+from truckcool.simulation import CONTROLLER_KINDS, run_case
+
+
+def _write_atomic(path: Path, write) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".part")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _print_summary(summary: dict, out: Path) -> None:
+    console = Console(stderr=False)
+    table = Table(title=f"{summary['cycle']} at {summary['ambient_c']:g} degC, "
+                        f"controller {summary['controller']}", show_header=True)
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    rows = [
+        ("distance", f"{summary['distance_km']:.1f} km"),
+        ("duration", f"{summary['duration_s'] / 3600:.2f} h"),
+        ("E_pump / E_fan", f"{summary['energy_pump_kwh']:.3f} / {summary['energy_fan_kwh']:.3f} kWh"),
+        ("E_CS", f"{summary['energy_kwh']:.3f} kWh"),
+        ("e_CS", f"{summary['e_cs_kwh_per_km']:.5f} kWh/km"),
+    ]
+    for key, label in (("t_cl1", "T_cl1"), ("t_aux", "T_aux"), ("t_cl2", "T_cl2"), ("t_m", "T_M"),
+                       ("t_oil", "T_oil")):
+        rows.append((f"{label} mean / max", f"{summary[f'{key}_mean_c']:.2f} / "
+                                            f"{summary[f'{key}_max_c']:.2f} degC"))
+    rows.append(("limits", "held" if summary["limits_ok"] else
+                 "VIOLATED: " + ", ".join(summary["limits_violated"])))
+    if "nmpc_solve_ms_p50" in summary:
+        rows.append(("NMPC solve p50 / p99 / max",
+                     f"{summary['nmpc_solve_ms_p50']:.3f} / {summary['nmpc_solve_ms_p99']:.3f} / "
+                     f"{summary['nmpc_solve_ms_max']:.3f} ms"))
+        rows.append(("NMPC fallbacks", f"{summary['nmpc_fallbacks']} of {summary['nmpc_steps']}"))
+    rows.append(("wall time", f"{summary['wall_s']:.2f} s"))
+    for r in rows:
+        table.add_row(*r)
+    console.print(table)
+    console.print(f"wrote {out}/timeseries.parquet, summary.json, t_cl1.png, actuators.png, "
+                  f"cooling_power.png")
+
+
+@click.command()
+@click.option("--cycle", default="selv-like", show_default=True,
+              help="Named cycle (selv-like, vecto-long-haul, vecto-regional-delivery, "
+                   "vecto-urban-delivery) or a cycle file.")
+@click.option("--ambient", "ambient_c", type=float, default=35.0, show_default=True,
+              help="Ambient temperature, degC.")
+@click.option("--controller", type=click.Choice(CONTROLLER_KINDS), default="pi",
+              show_default=True, help="Rule-based (Table 10), PI (Table 11) or NMPC.")
+@click.option("--config", "config", type=click.Path(dir_okay=False, path_type=Path),
+              help="Run configuration TOML ([circuit], [actuators], [controller_circuit], "
+                   "[nmpc], [simulation]).")
+@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
+              help="Output folder [default: out/<cycle>-<ambient>C-<controller>].")
+@click.option("--duration", "duration_s", type=float,
+              help="Simulate only the first seconds of the cycle.")
+@click.option("--cycles-dir", type=click.Path(file_okay=False, path_type=Path),
+              envvar="TRUCKCOOL_CYCLES_DIR", help="Folder of the VECTO .vdri files "
+              "[env TRUCKCOOL_CYCLES_DIR].")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary JSON on stdout.")
+def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, as_json):
+    """Run one controller over one cycle at one ambient temperature."""
+    name = Path(cycle).stem if os.sep in cycle or cycle.endswith((".vdri", ".csv")) else cycle
+    out = out or Path("out") / f"{name}-{ambient_c:g}C-{controller}"
+    progress = Progress(TextColumn("[bold]simulating"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
+                        TimeRemainingColumn(), transient=True, console=Console(stderr=True),
+                        disable=not sys.stderr.isatty())
+    with progress:
+        task = progress.add_task("run", total=None)
+
+        def report(done, total):
+            progress.update(task, completed=done, total=total)
+
+        case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir, params_file=config,
+                        duration_s=duration_s, keep_timeseries=True, progress=report)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = case.summary
+    _write_atomic(out / "timeseries.parquet", lambda p: case.timeseries.to_parquet(p, index=False))
+    case.result.plot(out)
+    _write_atomic(out / "summary.json", lambda p: Path(p).write_text(json.dumps(summary, indent=2)))
+    if as_json:
+        click.echo(json.dumps(summary, indent=2))
+    else:
+        _print_summary(summary, out)

@@ -1,0 +1,57 @@
+"""Figures of one closed-loop run: T_cl1 against its reference, actuator speeds, cooling power."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def _save(fig, path: Path) -> Path:
+    tmp = path.with_name(path.stem + ".part.png")
+    fig.savefig(tmp, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def plot_result(result, out_dir, *, t_ref_c: float = 48.0) -> list[Path]:
+    """Write ``t_cl1.png``, ``actuators.png`` and ``cooling_power.png`` to ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t_h = result.t_s / 3600.0
+    title = f"{result.cycle}, {result.ambient_c:g} degC, {result.controller.upper()}"
+    paths = []
+
+    fig, ax = plt.subplots(figsize=(10, 4))
+    ax.plot(t_h, result.states_c[:, 3], lw=0.8, label="T_cl1")
+    ax.plot(t_h, result.states_c[:, 4], lw=0.6, alpha=0.7, label="T_cl2")
+    ax.axhline(t_ref_c, color="k", ls="--", lw=0.8, label=f"reference {t_ref_c:g} degC")
+    ax.axhline(60.0, color="r", ls=":", lw=0.8, label="limit 60 degC")
+    ax.set(xlabel="time / h", ylabel="temperature / degC", title=title)
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, out / "t_cl1.png"))
+
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
+    a1.plot(t_h, result.inputs[:, 5], lw=0.7, color="tab:blue")
+    a1.set(ylabel="n_fan / rpm", title=title)
+    a2.plot(t_h, result.inputs[:, 6], lw=0.7, color="tab:green")
+    a2.set(ylabel="n_pump / rpm", xlabel="time / h")
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+    paths.append(_save(fig, out / "actuators.png"))
+
+    fig, ax = plt.subplots(figsize=(10, 4))
+    ax.plot(t_h, result.flows["q_rad_w"] / 1e3, lw=0.7, label="radiator Q_rad")
+    ax.plot(t_h, (2 * result.inputs[:, 0] + result.inputs[:, 1]) / 1e3, lw=0.7, alpha=0.7,
+            label="heat load 2 Q_loss_M + Q_loss_aux")
+    ax.plot(t_h, (result.p_fan_w + result.p_pump_w) / 1e3, lw=0.7, label="fan + pump power")
+    ax.set(xlabel="time / h", ylabel="power / kW", title=title)
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, out / "cooling_power.png"))
+    return paths
