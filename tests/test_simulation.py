@@ -77,7 +77,7 @@ def test_closed_loop_states_match_open_loop_replay(pi_run):
 
 
 def test_pi_holds_reference_when_cooling_suffices():
-    res = simulate(PIController(), synthetic(ambient_c=30.0, aux_w=8000.0, motor_w=1500.0),
+    res = simulate(PIController(), synthetic(ambient_c=35.0, aux_w=15000.0, motor_w=2500.0),
                    x0=[50.0, 50.0, 55.0, 50.0, 49.0])
     last_half = res.states_c[1800:, 3]
     assert abs(last_half.mean() - 48.0) < 0.3  # the PI loops chatter tightly around 48 degC

@@ -123,6 +123,17 @@ class CircuitParams(ParamsBase):
     b2_rad: float = quantity(1.0613, "-", APPENDIX_A, "Coolant-side Reynolds exponent.", ge=0)
     g_wall_rad_w_per_k: float = quantity(1217100.48, "W/K", APPENDIX_A,
                                          "Wall conductance of the radiator.", gt=0)
+    radiator_count: float = quantity(
+        2.0, "-", "interpretation of paper 3.4 (two radiators, each with two fans)",
+        "Number of identical radiators in parallel on the coolant side. 2 (default) reads the "
+        "air flow of Eq. 33 as that of one fan set (the two fans of one radiator modelled as one "
+        "equivalent fan, paper 3.4): each radiator gets that air flow and half the coolant flow, "
+        "and Q_rad of Eq. 20 is the sum of both. 1 reads Eqs. 24-33 as one radiator for the "
+        "whole package. Why 2: with 1, full fan and pump at 80 km/h reject only about "
+        "1.2 kW/K x (T_cl2 - T_amb), so the heat loads the paper's temperatures imply (about "
+        "26 kW, SPEC 7) would hold T_cl1 above 61 degC at 40 degC ambient even at full cooling, "
+        "while the paper's validated model keeps it at 52 degC mean; with 2 the full-cooling "
+        "steady state is 53 degC, in line with the paper's Tables 12-17.", ge=1)
     d_h_air_m: float = quantity(0.001, "m", APPENDIX_A, "Air-side hydraulic diameter.", gt=0)
     d_h_cl_m: float = quantity(0.15, "m", APPENDIX_A, "Coolant-side hydraulic diameter.", gt=0)
     lambda_air_w_per_m_k: float = quantity(0.026, "W/(m K)", APPENDIX_A,
@@ -224,7 +235,7 @@ def _one_line(err: ValidationError, source: str, section: str, model: type[BaseM
         valid = list(model.model_fields)
         close = difflib.get_close_matches(str(e["loc"][-1]), valid, n=1)
         hint = f"did you mean '{close[0]}'?" if close else f"valid keys: {', '.join(valid)}"
-        return InputError(f"unknown key '{key}'; {hint}", path=source)
+        return InputError(f"unknown key '{key}' = {e.get('input')!r}; {hint}", path=source)
     value = e.get("input")
     return InputError(f"{key} = {value!r}: {e['msg'].lower()}", path=source)
 

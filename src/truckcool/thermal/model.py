@@ -12,6 +12,10 @@ Modelling choices where the paper is silent (SPEC 4):
   coolant side; c_cl(T_cl2) the cl2 storage term and the radiator coolant side; mdot_cl uses
   rho_cl(T_cl1). With these, the total stored heat changes only by the boundary flows.
 * every PHX sees the full oil flow mdot_oil (Eq. 23) and the full coolant flow mdot_cl.
+* two identical radiators in parallel (``radiator_count`` = 2, paper 3.4; see that
+  parameter's docs for why, and set it to 1 for the one-radiator reading of Eqs. 24-33): each
+  sees the air flow of Eq. 33 and half the coolant flow; ``ua_rad_w_per_k`` and ``eps_rad``
+  are those of one radiator, ``q_rad_w`` the total.
 * inside the exchanger correlations the flows are floored smoothly,
   mdot_eff = sqrt(mdot^2 + FLOW_FLOOR_KG_S^2), so a motor at standstill or a fan that is off
   gives a heat flow near zero with finite values and derivatives (the textbook forms are 0/0).
@@ -93,15 +97,16 @@ def circuit_expressions(x, u, c) -> dict:
     pr_air = c.mu_air_pa_s * c.c_p_air_j_per_kg_k / c.lambda_air_w_per_m_k
     pr_cl = c.mu_cl_pa_s * c_cl2 / c.lambda_cl_w_per_m_k
     re_air = mdot_air_eff * c.d_h_air_m / (c.mu_air_pa_s * c.s_air_m2)
-    re_cl = mdot_cl_eff * c.d_h_cl_m / (c.mu_cl_pa_s * c.s_cl_m2)
+    mdot_cl_rad = _floor(mdot_cl / c.radiator_count)  # coolant flow through one radiator
+    re_cl = mdot_cl_rad * c.d_h_cl_m / (c.mu_cl_pa_s * c.s_cl_m2)
     nu_air = c.a1_rad * re_air**c.b1_rad * pr_air ** (1 / 3)
     nu_cl = c.a2_rad * re_cl**c.b2_rad * pr_cl ** (1 / 3)
     ua_rad = series_conductance(nu_air * c.lambda_air_w_per_m_k * c.a_air_m2 / c.d_h_air_m,
                                 c.g_wall_rad_w_per_k,
                                 nu_cl * c.lambda_cl_w_per_m_k * c.a_cl_m2 / c.d_h_cl_m)
-    c_min_rad, cr_rad = capacity_rates(mdot_air_eff * c.c_p_air_j_per_kg_k, mdot_cl_eff * c_cl2)
+    c_min_rad, cr_rad = capacity_rates(mdot_air_eff * c.c_p_air_j_per_kg_k, mdot_cl_rad * c_cl2)
     eps_rad = effectiveness_crossflow_unmixed(ua_rad / c_min_rad, cr_rad)
-    q_rad = eps_rad * c_min_rad * (t_cl2 - t_amb)
+    q_rad = c.radiator_count * eps_rad * c_min_rad * (t_cl2 - t_amb)
 
     # Lumped couplings, per motor and for the auxiliaries.
     q_m_oil_one = (t_m - t_oil) / c.r_m_oil_k_per_w
