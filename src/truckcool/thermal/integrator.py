@@ -6,8 +6,12 @@ Kaps-Rentrop/Rosenbrock method with Shampine's A-stable coefficients (Hairer & W
 Solving ODEs II, IV.7; the "stiff" routine of Numerical Recipes). It needs no Newton iteration
 (one Jacobian and one 5x5 linear system per substep), is a plain expression graph (cheap,
 exactly differentiable for the NMPC and the identification, usable inside ``mapaccum``), and
-at 1 s substeps stays within 0.002 K of a BDF reference at rtol 1e-10 over 10 s from states far
-from equilibrium (tests/test_plant_stepping.py). Inputs are held constant over a step.
+at 1 s substeps stays within 0.006 K of a BDF reference at rtol 1e-10 at the end of 10 s
+intervals from random states and inputs across the envelope (tests/test_plant_stepping.py).
+Within the first second after a large jump of T_M - T_oil (65 K) the oil node is off by up to
+0.25 K; the error decays with the oil time constant (0.007 K after 5 s). In closed-loop use the
+state is never that far from equilibrium (1 s steps stay within 0.004 K). Inputs are held
+constant over a step.
 """
 
 from __future__ import annotations
