@@ -37,9 +37,19 @@ def _compiler() -> str | None:
 
 def compiled(fun: ca.Function) -> ca.Function:
     """``fun`` as native code (same name, inputs and outputs), or ``fun`` itself if no compiler."""
+    lib = library(fun)
+    return fun if lib is None else ca.external(fun.name(), str(lib))
+
+
+def library(fun: ca.Function) -> Path | None:
+    """Path of the cached shared library of ``fun`` (compiled if needed); None without a compiler.
+
+    For callers that load the generated C entry point themselves (e.g. through ctypes, to avoid
+    the per-call cost of ``casadi.external`` from Python).
+    """
     cc = _compiler()
     if cc is None:
-        return fun
+        return None
     with tempfile.TemporaryDirectory() as tmp:
         src_name = f"{fun.name()}.c"
         gen = ca.CodeGenerator(src_name, {"with_header": False})
@@ -56,8 +66,8 @@ def compiled(fun: ca.Function) -> ca.Function:
                 subprocess.run([cc, *_CFLAGS, str(c_file), "-o", str(part), "-lm"], check=True,
                                capture_output=True)
             except (OSError, subprocess.CalledProcessError):
-                return fun
+                return None
             staged = lib.with_suffix(f".{os.getpid()}.tmp")
             shutil.copyfile(part, staged)
             os.replace(staged, lib)
-    return ca.external(fun.name(), str(lib))
+    return lib

@@ -21,9 +21,16 @@ def cli() -> None:
 
 def _register() -> None:
     # Each subcommand family lives in its own module and is added here.
-    from truckcool.cli import simulate_cmd
+    from truckcool.cli import cycles_cmd
+
+    cycles_cmd.register(cli)
+    from truckcool.cli import params_cmd, simulate_cmd
 
     cli.add_command(simulate_cmd.simulate)
+    cli.add_command(params_cmd.params_command)
+    from truckcool.cli import identify_cmd
+
+    cli.add_command(identify_cmd.identify)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,137 @@
+"""``truckcool cycles list|show|plot`` and ``truckcool disturbances``."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import click
+
+from truckcool.cli.options import cycles_dir_option
+from truckcool.errors import InputError
+
+
+def _atomic_target(path: Path):
+    """A temporary file beside ``path`` (renamed onto it once complete)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    return Path(tmp)
+
+
+@click.group("cycles")
+def cycles_group() -> None:
+    """Driving cycles: list the named ones, show their statistics, plot them."""
+
+
+@cycles_group.command("list")
+def list_cmd() -> None:
+    """The named cycles."""
+    from truckcool.cycles.library import CYCLE_NAMES, VECTO_FILES
+
+    for name in CYCLE_NAMES:
+        origin = f"VECTO file {VECTO_FILES[name]}" if name in VECTO_FILES else \
+            "generated from the SeLv cycle's published statistics"
+        click.echo(f"{name:26s} {origin}")
+
+
+def _stats(name: str, cycles_dir):
+    from truckcool.cycles import drive, load_cycle
+    from truckcool.cycles.stats import cycle_statistics
+
+    cycle = load_cycle(name, cycles_dir)
+    trace = drive(cycle)
+    return cycle, trace, cycle_statistics(trace)
+
+
+@cycles_group.command("show")
+@click.argument("cycle")
+@click.option("--json", "as_json", is_flag=True, help="Print the statistics as JSON.")
+@cycles_dir_option
+def show_cmd(cycle: str, as_json: bool, cycles_dir) -> None:
+    """Statistics of CYCLE (a name or a .vdri/.csv path), as driven at 1 Hz."""
+    _, _, st = _stats(cycle, cycles_dir)
+    d = st.to_dict()
+    if as_json:
+        click.echo(json.dumps(d, indent=2))
+        return
+    click.echo(f"cycle              {st.name}")
+    click.echo(f"distance           {st.distance_km:.2f} km")
+    click.echo(f"duration           {st.duration_s:.0f} s ({st.duration_s / 3600:.2f} h)")
+    click.echo(f"mean speed         {st.mean_speed_kmh:.1f} km/h (max {st.max_speed_kmh:.1f})")
+    click.echo(f"stops              {st.stops} (standstill {st.standstill_s:.0f} s)")
+    click.echo(f"grade              {st.grade_min_pct:.2f} .. {st.grade_max_pct:.2f} %")
+    click.echo(f"longest climb > 2% {st.climb_longest_s:.0f} s, mean {st.climb_mean_grade_pct:.2f} %,"
+               f" max {st.climb_max_grade_pct:.2f} %")
+    click.echo(f"acceleration events {st.acc_events}: 95th percentile {st.acc_event_p95_s:.0f} s, "
+               f"longest {st.acc_event_longest_s:.0f} s")
+
+
+@cycles_group.command("plot")
+@click.argument("cycle")
+@click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False), required=True,
+              help="PNG file to write.")
+@cycles_dir_option
+def plot_cmd(cycle: str, output: Path, cycles_dir) -> None:
+    """Speed and grade of CYCLE over distance (like the paper's Fig. 10)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if output.suffix.lower() != ".png":
+        raise InputError("the plot is written as PNG: give an output file ending in .png",
+                         path=output)
+    cyc, trace, st = _stats(cycle, cycles_dir)
+    fig, ax = plt.subplots(figsize=(10, 3.6), constrained_layout=True)
+    km = trace.s_m / 1000.0
+    ax.plot(km, trace.v_kmh, lw=0.7, color="tab:blue", label="speed")
+    ax.set_xlabel("distance (km)")
+    ax.set_ylabel("speed (km/h)", color="tab:blue")
+    ax2 = ax.twinx()
+    ax2.plot(km, trace.grade_pct, lw=0.6, color="tab:orange", label="grade")
+    ax2.set_ylabel("grade (%)", color="tab:orange")
+    ax.set_title(f"{st.name}: {st.distance_km:.0f} km, {st.duration_s / 3600:.2f} h")
+    tmp = _atomic_target(output)
+    try:
+        fig.savefig(tmp, format="png", dpi=120)
+        tmp.replace(output)
+    finally:
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)
+    click.echo(f"wrote {output}")
+
+
+@click.command("disturbances")
+@click.option("--cycle", "cycle", required=True, help="Cycle name or .vdri/.csv path.")
+@click.option("--ambient", "ambient_c", type=float, required=True, help="Ambient temperature, degC.")
+@click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False), required=True,
+              help="Parquet file to write.")
+@cycles_dir_option
+def disturbances_cmd(cycle: str, ambient_c: float, output: Path, cycles_dir) -> None:
+    """The 1 Hz disturbances of a cycle at a constant ambient (Parquet)."""
+    from truckcool.vehicle import build_disturbances
+
+    if not -40.0 <= ambient_c <= 60.0:
+        raise InputError(f"--ambient {ambient_c:g} degC is outside -40..60 degC")
+    df = build_disturbances(cycle, ambient_c, cycles_dir=cycles_dir)
+    tmp = _atomic_target(output)
+    try:
+        meta = {k: v for k, v in df.attrs.items() if k != "energy_kwh"}
+        out = df.copy()
+        out.attrs = {"truckcool": json.dumps({**meta, "energy_kwh": df.attrs["energy_kwh"]})}
+        out.to_parquet(tmp, index=False)
+        tmp.replace(output)
+    finally:
+        tmp.unlink(missing_ok=True)
+    click.echo(f"wrote {output}: {len(df)} s, {df.attrs['distance_km']:.1f} km, "
+               f"mean Q_loss_aux {df['q_loss_aux_w'].mean() / 1e3:.2f} kW, "
+               f"mean 2 Q_loss_M {2 * df['q_loss_m_w'].mean() / 1e3:.2f} kW")
+
+
+def register(cli: click.Group) -> None:
+    """Add the commands of this module to the top-level group."""
+    cli.add_command(cycles_group)
+    cli.add_command(disturbances_cmd)

@@ -1,0 +1,78 @@
+"""Named cycles and where to find them.
+
+``vecto-long-haul``, ``vecto-regional-delivery``, ``vecto-urban-delivery`` are the VECTO files
+``LongHaul.vdri``, ``RegionalDelivery.vdri``, ``UrbanDelivery.vdri`` in the cycles folder (given
+explicitly, or by the ``TRUCKCOOL_CYCLES_DIR`` environment variable; the files are never copied
+into the repository). ``selv-like`` is generated (:mod:`truckcool.cycles.selv`). Anything else is
+read as a path to a ``.vdri`` or ``.csv`` file.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from truckcool.cycles.model import Cycle
+from truckcool.cycles.readers import read_cycle_file
+from truckcool.errors import InputError
+
+CYCLES_DIR_ENV = "TRUCKCOOL_CYCLES_DIR"
+
+VECTO_FILES = {
+    "vecto-long-haul": "LongHaul.vdri",
+    "vecto-regional-delivery": "RegionalDelivery.vdri",
+    "vecto-urban-delivery": "UrbanDelivery.vdri",
+}
+GENERATED = ("selv-like",)
+CYCLE_NAMES: tuple[str, ...] = ("selv-like", *VECTO_FILES)
+"""Every named cycle :func:`load_cycle` knows."""
+
+
+def resolve_cycles_dir(cycles_dir: str | Path | None = None) -> Path:
+    """The cycles folder: the argument, else ``$TRUCKCOOL_CYCLES_DIR``; it must exist."""
+    if cycles_dir is None:
+        env = os.environ.get(CYCLES_DIR_ENV)
+        if not env:
+            raise InputError(f"no cycles folder given: pass --cycles-dir DIR or set "
+                             f"{CYCLES_DIR_ENV} to the folder holding the VECTO .vdri files")
+        cycles_dir = env
+    path = Path(cycles_dir).expanduser()
+    if not path.is_dir():
+        raise InputError(f"cycles folder {path} not found: pass --cycles-dir DIR or set "
+                         f"{CYCLES_DIR_ENV} to the folder holding the VECTO .vdri files")
+    return path
+
+
+def load_cycle(name_or_path: str, cycles_dir: str | Path | None = None) -> Cycle:
+    """A cycle by registered name (see :data:`CYCLE_NAMES`) or file path.
+
+    Parameters
+    ----------
+    name_or_path : str
+        ``selv-like``, ``vecto-long-haul``, ``vecto-regional-delivery``,
+        ``vecto-urban-delivery``, or the path of a ``.vdri`` / ``.csv`` cycle file.
+    cycles_dir : path, optional
+        Folder of the VECTO files (else ``$TRUCKCOOL_CYCLES_DIR``).
+
+    Raises
+    ------
+    InputError
+        Unknown name, missing folder or file, malformed file.
+    """
+    key = str(name_or_path).strip()
+    if key.lower() in GENERATED:
+        from truckcool.cycles.selv import selv_like_cycle
+
+        return selv_like_cycle()
+    if key.lower() in VECTO_FILES:
+        folder = resolve_cycles_dir(cycles_dir)
+        path = folder / VECTO_FILES[key.lower()]
+        if not path.is_file():
+            raise InputError(f"cycle file {VECTO_FILES[key.lower()]} not found in {folder}: "
+                             f"pass --cycles-dir DIR or set {CYCLES_DIR_ENV}")
+        return read_cycle_file(path, name=key.lower())
+    path = Path(key).expanduser()
+    if path.is_file():
+        return read_cycle_file(path)
+    raise InputError(f"unknown cycle '{key}': not a file; named cycles are "
+                     f"{', '.join(CYCLE_NAMES)}")
