@@ -18,6 +18,7 @@ import pandas as pd
 from truckcool.actuators import fan_power_w, pump_power_w
 from truckcool.control.base import DISTURBANCE_NAMES, Command, Controller, Measurement
 from truckcool.errors import InputError
+from truckcool.estimation.base import Estimator
 from truckcool.params import Params
 from truckcool.simulation.result import SimulationResult
 from truckcool.thermal import N_X, Plant, heat_flows
@@ -56,7 +57,7 @@ def initial_state(disturbances: pd.DataFrame, x0_c=None) -> np.ndarray:
 
 def simulate(controller: Controller, disturbances: pd.DataFrame, *, params: Params | None = None,
              x0=None, plant: Plant | None = None, progress: Callable[[int, int], None] | None = None,
-             ) -> SimulationResult:
+             estimator: Estimator | None = None, seed: int = 0) -> SimulationResult:
     """Run ``controller`` against the plant over the disturbance series.
 
     Parameters
@@ -74,6 +75,11 @@ def simulate(controller: Controller, disturbances: pd.DataFrame, *, params: Para
         A ready plant (overrides ``params.circuit``).
     progress : callable, optional
         Called as ``progress(done_s, total_s)`` now and then.
+    estimator : Estimator, optional
+        If given, the controller sees the estimator's state instead of the true state (all five
+        states measured exactly, as in the paper, when None).
+    seed : int
+        Seed of the run's random generator (sensor noise of the estimator's sensors).
 
     Returns
     -------
@@ -96,14 +102,22 @@ def simulate(controller: Controller, disturbances: pd.DataFrame, *, params: Para
     states[0] = x
     cmds = np.empty((n, 2))
     controller.reset()
+    if estimator is not None:
+        estimator.reset(x.copy(), np.random.default_rng(seed))
     cmd = Command(act.n_fan_min_rpm, act.n_pump_min_rpm)
+    k_last = 0
     t_ctrl = t_plant = 0.0
     wall0 = time.perf_counter()
     step_1s = plant.stepper(1.0)
     u = np.empty(7)
     for k in range(0, n_int, ratio):
         tc = time.perf_counter()
-        raw = controller.step(Measurement(float(k), x, d[k], d_pad[k:k + horizon], cmd))
+        x_seen = x
+        if estimator is not None:
+            applied = np.hstack([d[k_last:k], cmds[k_last:k]])
+            x_seen = np.asarray(estimator.update(x.copy(), applied), dtype=float)
+            k_last = k
+        raw = controller.step(Measurement(float(k), x_seen, d[k], d_pad[k:k + horizon], cmd))
         cmd = Command(min(max(float(raw[0]), act.n_fan_min_rpm), act.n_fan_max_rpm),
                       min(max(float(raw[1]), act.n_pump_min_rpm), act.n_pump_max_rpm))
         tp = time.perf_counter()
@@ -141,7 +155,8 @@ def simulate(controller: Controller, disturbances: pd.DataFrame, *, params: Para
         p_fan_w=np.asarray(fan_power_w(cmds[:, 0], params)),
         p_pump_w=np.asarray(pump_power_w(cmds[:, 1], params)),
         flows=flows, wall_s=wall, initial_state_c=states[0].copy(),
-        diagnostics=controller.diagnostics(),
+        diagnostics={**controller.diagnostics(),
+                     **(estimator.diagnostics() if estimator is not None else {})},
         timing_s={"controller_s": t_ctrl, "plant_s": t_plant,
                   "postprocess_s": time.perf_counter() - tail},
     )
