@@ -1,0 +1,102 @@
+"""Settings of the NMPC (paper Tables 8-9 and the solver choice), validated once.
+
+Every number of the optimal control problem (sample time, horizons, weights, reference, bounds,
+rate limits) and of the solvers (mode, substeps, tolerances) lives in :class:`NMPCConfig`; a TOML
+``[nmpc]`` table is turned into one by :func:`truckcool.params.validate_section`, so a typo or a
+non-physical value is a one-line :class:`~truckcool.errors.InputError`.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, ValidationInfo, field_validator
+
+from truckcool.params import ParamsBase, quantity
+
+TABLE_8 = "paper Table 8"
+TABLE_9 = "paper Table 9"
+SOLVER = "truckcool solver setting (not in the paper)"
+
+
+def _setting(default: int, doc: str, **bounds: int):
+    return Field(default, description=doc, json_schema_extra={"unit": "-", "source": SOLVER},
+                 **bounds)
+
+
+class NMPCConfig(ParamsBase):
+    """NMPC problem and solver settings (paper Eqs. 35-36, Tables 8-9).
+
+    Fields are validated in the order written, so the cross checks (control horizon not longer
+    than the prediction horizon, upper bounds above lower bounds) name the later field.
+    """
+
+    ts_s: float = quantity(10.0, "s", TABLE_8, "Sample time T_s; a whole number of seconds "
+                           "(the disturbance preview is 1 Hz).", gt=0, le=600)
+    prediction_horizon: int = Field(12, ge=1, le=200, description="Prediction horizon p, steps.",
+                                    json_schema_extra={"unit": "-", "source": TABLE_8})
+    control_horizon: int = Field(6, ge=1, le=200, description="Control horizon c, steps; the "
+                                 "move of step c - 1 is held to the end of the horizon.",
+                                 json_schema_extra={"unit": "-", "source": TABLE_8},
+                                 validate_default=True)
+    k1: float = quantity(50.0, "1/K^2", TABLE_8, "Weight K1 of the squared violation "
+                         "eps_T = max(T_cl1 - t_ref_c, 0).", ge=0)
+    k2: float = quantity(0.02, "1/(W s)", TABLE_8, "Weight K2 of the actuator energy "
+                         "T_s (P_pump + P_fan) per step.", ge=0)
+    t_ref_c: float = quantity(48.0, "degC", "paper Eq. 36", "Coolant temperature T_cl1 above "
+                              "which the violation penalty acts.", gt=-50, lt=150)
+    n_fan_min_rpm: float = quantity(0.0, "rpm", TABLE_9, "Lowest fan speed.", ge=0)
+    n_fan_max_rpm: float = quantity(2570.0, "rpm", TABLE_9, "Highest fan speed.", gt=0,
+                                   validate_default=True)
+    n_pump_min_rpm: float = quantity(1400.0, "rpm", TABLE_9, "Lowest pump speed (20 % of "
+                                     "7000 rpm, no hot spots).", ge=0)
+    n_pump_max_rpm: float = quantity(5600.0, "rpm", TABLE_9, "Highest pump speed (80 %, "
+                                     "circuit pressure limit).", gt=0, validate_default=True)
+    d_fan_max_rpm: float = quantity(514.0, "rpm/step", TABLE_9, "Largest fan speed change "
+                                    "per step, either direction.", gt=0)
+    d_pump_max_rpm: float = quantity(1400.0, "rpm/step", TABLE_9, "Largest pump speed "
+                                     "change per step, either direction.", gt=0)
+    mode: Literal["fast", "reference"] = Field(
+        "fast", description="'fast': Gauss-Newton SQP on compiled code, warm-started; "
+        "'reference': IPOPT to tol ipopt_tol every step.",
+        json_schema_extra={"unit": "-", "source": SOLVER})
+    prediction_substeps: int = _setting(2, "Rosenbrock substeps per sample in the prediction "
+                                        "(2 at T_s = 10 s: within 0.02 K of the 1 s plant over "
+                                        "the horizon, tests/test_nmpc_problem.py).", ge=1, le=100)
+    sqp_max_iter: int = _setting(10, "Largest number of SQP iterations per step (fast mode).",
+                                 ge=1, le=200)
+    sqp_tol: float = quantity(1e-4, "-", SOLVER, "SQP stops when no move changes by more than "
+                              "this fraction of its actuator range (1e-4: 0.26 rpm fan).", gt=0,
+                              lt=1)
+    ipopt_tol: float = quantity(1e-8, "-", SOLVER, "IPOPT tolerance of the reference mode.",
+                                gt=0, lt=1)
+    ipopt_max_iter: int = _setting(1000, "IPOPT iteration limit of the reference mode.", ge=1)
+
+    @field_validator("ts_s")
+    @classmethod
+    def _whole_seconds(cls, v: float) -> float:
+        if abs(v - round(v)) > 1e-9:
+            raise ValueError("must be a whole number of seconds (the preview is 1 Hz)")
+        return v
+
+    @field_validator("control_horizon")
+    @classmethod
+    def _c_le_p(cls, v: int, info: ValidationInfo) -> int:
+        p = info.data.get("prediction_horizon")
+        if p is not None and v > p:
+            raise ValueError(f"must not exceed prediction_horizon ({p})")
+        return v
+
+    @field_validator("n_fan_max_rpm", "n_pump_max_rpm")
+    @classmethod
+    def _max_above_min(cls, v: float, info: ValidationInfo) -> float:
+        low_name = info.field_name.replace("_max_", "_min_")
+        low = info.data.get(low_name)
+        if low is not None and v <= low:
+            raise ValueError(f"must be above {low_name} ({low})")
+        return v
+
+    @property
+    def preview_s(self) -> int:
+        """Seconds of 1 Hz disturbance preview the horizon needs, p T_s."""
+        return int(round(self.prediction_horizon * self.ts_s))
