@@ -13,6 +13,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
+from truckcool.estimation import ESTIMATOR_KINDS
 from truckcool.simulation import CONTROLLER_KINDS, run_case
 
 
@@ -51,12 +52,23 @@ def _print_summary(summary: dict, out: Path) -> None:
                      f"{summary['nmpc_solve_ms_p50']:.3f} / {summary['nmpc_solve_ms_p99']:.3f} / "
                      f"{summary['nmpc_solve_ms_max']:.3f} ms"))
         rows.append(("NMPC fallbacks", f"{summary['nmpc_fallbacks']} of {summary['nmpc_steps']}"))
+    if summary.get("estimator"):
+        rows.append(("estimator", f"{summary['estimator']} on {', '.join(summary['est_sensors'])}"
+                                  f" (noise {summary['est_sensor_noise_k']:g} K)"))
+        for key, label in (("t_m_c", "T_M"), ("t_oil_c", "T_oil"), ("t_aux_c", "T_aux"),
+                           ("t_cl1_c", "T_cl1")):
+            late = summary[f"est_max_err_{key}"]
+            rows.append((f"{label} estimate RMSE / max after "
+                         f"{summary['est_settle_time_s']:g} s",
+                         f"{summary[f'est_rmse_{key}']:.3f} / "
+                         + (f"{late:.3f} K" if late is not None else "- (run too short)")))
     rows.append(("wall time", f"{summary['wall_s']:.2f} s"))
     for r in rows:
         table.add_row(*r)
     console.print(table)
     console.print(f"wrote {out}/timeseries.parquet, summary.json, t_cl1.png, actuators.png, "
-                  f"cooling_power.png")
+                  f"cooling_power.png" + (", estimates.parquet" if summary.get("estimator")
+                                          else ""))
 
 
 @click.command()
@@ -69,7 +81,7 @@ def _print_summary(summary: dict, out: Path) -> None:
               show_default=True, help="Rule-based (Table 10), PI (Table 11) or NMPC.")
 @click.option("--config", "config", type=click.Path(dir_okay=False, path_type=Path),
               help="Run configuration TOML ([circuit], [actuators], [controller_circuit], "
-                   "[nmpc], [simulation]).")
+                   "[nmpc], [simulation], [estimator]).")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
               help="Output folder [default: out/<cycle>-<ambient>C-<controller>].")
 @click.option("--duration", "duration_s", type=float,
@@ -78,10 +90,20 @@ def _print_summary(summary: dict, out: Path) -> None:
               envvar="TRUCKCOOL_CYCLES_DIR", help="Folder of the VECTO .vdri files "
               "[env TRUCKCOOL_CYCLES_DIR].")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary JSON on stdout.")
-def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, as_json):
+@click.option("--estimator", type=click.Choice(ESTIMATOR_KINDS), default="none",
+              show_default=True, help="State estimator between plant and controller: none (all "
+              "five states measured, as in the paper) or ekf (extended Kalman filter on the "
+              "coolant sensors T_cl1, T_cl2).")
+@click.option("--sensor-noise", "sensor_noise_k", type=float,
+              help="White noise standard deviation of the estimator's sensors, K [default 0.3].")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Seed of the sensor noise.")
+def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, as_json,
+             estimator, sensor_noise_k, seed):
     """Run one controller over one cycle at one ambient temperature."""
     name = Path(cycle).stem if os.sep in cycle or cycle.endswith((".vdri", ".csv")) else cycle
-    out = out or Path("out") / f"{name}-{ambient_c:g}C-{controller}"
+    out = out or Path("out") / (f"{name}-{ambient_c:g}C-{controller}"
+                                + (f"-{estimator}" if estimator != "none" else ""))
     progress = Progress(TextColumn("[bold]simulating"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
                         TimeRemainingColumn(), transient=True, console=Console(stderr=True),
                         disable=not sys.stderr.isatty())
@@ -92,11 +114,15 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
             progress.update(task, completed=done, total=total)
 
         case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir, params_file=config,
-                        duration_s=duration_s, keep_timeseries=True, progress=report)
+                        duration_s=duration_s, keep_timeseries=True, progress=report,
+                        estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed)
     out.mkdir(parents=True, exist_ok=True)
     summary = case.summary
     _write_atomic(out / "timeseries.parquet", lambda p: case.timeseries.to_parquet(p, index=False))
     case.result.plot(out)
+    if case.estimator is not None and hasattr(case.estimator, "to_pandas"):
+        frame = case.estimator.to_pandas()
+        _write_atomic(out / "estimates.parquet", lambda p: frame.to_parquet(p, index=False))
     _write_atomic(out / "summary.json", lambda p: Path(p).write_text(json.dumps(summary, indent=2)))
     if as_json:
         click.echo(json.dumps(summary, indent=2))

@@ -7,5 +7,15 @@ measurements with the same CasADi model the plant and the NMPC use.
 """
 
 from truckcool.estimation.base import Estimator
+from truckcool.estimation.ekf import (
+    ESTIMATOR_KINDS,
+    EKFSettings,
+    ExtendedKalmanFilter,
+    ekf_settings,
+    make_estimator,
+)
+from truckcool.estimation.observability import observability
+from truckcool.estimation.sensors import SensorModel, SensorSettings, sensor_settings
 
-__all__ = ["Estimator"]
+__all__ = ["Estimator", "ExtendedKalmanFilter", "EKFSettings", "ekf_settings", "make_estimator",
+           "ESTIMATOR_KINDS", "SensorSettings", "SensorModel", "sensor_settings", "observability"]

@@ -2,14 +2,15 @@
 
 Owns the run configuration file (TOML: ``[circuit]``, ``[actuators]`` for the plant,
 ``[controller_circuit]`` for a controller model that differs from the plant, ``[nmpc]``,
-``[simulation]``), the controller factory, and :func:`run_case`, the entry point of
-``truckcool simulate`` and of every study task.
+``[simulation]``, ``[estimator]`` and ``[estimator.sensors]`` for ``--estimator ekf``), the
+controller factory, and :func:`run_case`, the entry point of ``truckcool simulate`` and of
+every study task.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -18,6 +19,7 @@ from pydantic import Field
 
 from truckcool.control import Controller, PIController, RuleBasedController
 from truckcool.errors import InputError
+from truckcool.estimation import Estimator, ekf_settings, make_estimator
 from truckcool.params import (
     ActuatorParams,
     CircuitParams,
@@ -49,9 +51,11 @@ class RunConfig:
     controller_params: Params
     nmpc: dict[str, Any]
     simulation: SimulationSettings
+    estimator: dict[str, Any] = field(default_factory=dict)
+    """``[estimator]`` table: :class:`truckcool.estimation.EKFSettings` fields (validated)."""
 
 
-SECTIONS = ("circuit", "actuators", "controller_circuit", "nmpc", "simulation")
+SECTIONS = ("circuit", "actuators", "controller_circuit", "nmpc", "simulation", "estimator")
 
 
 def load_run_config(path: str | Path | None = None, *, nmpc_overrides: dict | None = None) -> RunConfig:
@@ -76,8 +80,10 @@ def load_run_config(path: str | Path | None = None, *, nmpc_overrides: dict | No
                            section="simulation")
     if nmpc:
         _nmpc_config(nmpc, source)  # validate early: a typo fails before any simulation
+    estimator = data.get("estimator", {})
+    ekf_settings(estimator, source=source)  # validate early, like [nmpc]
     return RunConfig(Params(circuit=circuit, actuators=actuators),
-                     Params(circuit=ctrl_circuit, actuators=actuators), nmpc, sim)
+                     Params(circuit=ctrl_circuit, actuators=actuators), nmpc, sim, estimator)
 
 
 def _nmpc_module():
@@ -112,12 +118,15 @@ class CaseResult:
     summary: dict[str, Any]
     timeseries: pd.DataFrame | None
     result: SimulationResult
+    estimator: Estimator | None = None
+    """The run's state estimator (its ``history`` / ``to_pandas()``), None without one."""
 
 
 def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
              nmpc: dict | None = None, params_file: str | Path | None = None,
              duration_s: float | None = None, keep_timeseries: bool = False,
-             progress=None) -> CaseResult:
+             progress=None, estimator: str | None = None, sensor_noise_k: float | None = None,
+             seed: int = 0) -> CaseResult:
     """Build the disturbances of ``cycle`` at ``ambient_c`` and run ``controller`` on them.
 
     Parameters
@@ -139,10 +148,21 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         Return the 1 Hz time series as a DataFrame too.
     progress : callable, optional
         ``progress(done_s, total_s)``.
+    estimator : {None, "none", "ekf"}
+        State estimator between plant and controller (:mod:`truckcool.estimation`); None or
+        "none": the controller sees the true state (paper 3.15). The EKF runs on the
+        controller's model (``[controller_circuit]``) with the config file's ``[estimator]``
+        settings (default sensors T_cl1, T_cl2).
+    sensor_noise_k : float, optional
+        White noise standard deviation of the estimator's sensors, K (default 0.3).
+    seed : int
+        Seed of the run's random generator (sensor noise).
     """
     t0 = time.perf_counter()
     config = load_run_config(params_file, nmpc_overrides=nmpc)
     ctrl = make_controller(controller, config)
+    est = make_estimator(estimator, config.controller_params, sensor_noise_k=sensor_noise_k,
+                         settings=config.estimator)
     from truckcool.vehicle import build_disturbances
     dist = build_disturbances(cycle, float(ambient_c), cycles_dir=cycles_dir)
     if duration_s is not None:
@@ -153,8 +173,8 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         dist.attrs.update(attrs)
     t_dist = time.perf_counter() - t0
     result = simulate(ctrl, dist, params=config.params, x0=config.simulation.initial_state_c,
-                      progress=progress)
+                      progress=progress, estimator=est, seed=seed)
     result.wall_s = time.perf_counter() - t0
     result.timing_s["disturbances_s"] = t_dist
     summary = result.summary
-    return CaseResult(summary, result.to_pandas() if keep_timeseries else None, result)
+    return CaseResult(summary, result.to_pandas() if keep_timeseries else None, result, est)
