@@ -1,7 +1,7 @@
 """The medium-temperature cooling circuit: 5-state lumped thermal model and plant.
 
 Owns the physics of SPEC section 4: the five energy balances, the plate heat exchanger and
-radiator epsilon-NTU relations, the property correlations (all in :mod:`.model`, written once on
+radiator epsilon-NTU relations, the property correlations (all in :mod:`.circuit`, written once on
 CasADi symbols), the stiff plant stepping (:mod:`.integrator`, :mod:`.plant`), and the numpy
 wrappers below that the rest of truckcool and its users call.
 
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from truckcool.params import CircuitParams, Params
-from truckcool.thermal.model import (
+from truckcool.thermal.circuit import (
     HEAT_FLOW_NAMES,
     INPUT_NAMES,
     N_U,

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from truckcool.thermal.model import N_U, N_X, model
+from truckcool.thermal.circuit import N_U, N_X, model
 
 # Shampine's parameter set for the 4-stage Kaps-Rentrop scheme (3 function evaluations).
 GAMMA = 0.5
