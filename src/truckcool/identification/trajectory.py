@@ -26,8 +26,8 @@ import numpy as np
 
 from truckcool.codegen import compiled
 from truckcool.params import CircuitParams
-from truckcool.thermal.integrator import rosenbrock_step_expr
 from truckcool.thermal.circuit import N_U, N_X, model
+from truckcool.thermal.integrator import rosenbrock_step_expr
 
 MAX_SUBSTEP_S = 1.0
 """Largest Rosenbrock substep of the identification model (as the plant's default)."""

@@ -16,8 +16,8 @@ import numpy as np
 
 from truckcool.codegen import compiled
 from truckcool.params import CircuitParams, Params
-from truckcool.thermal.integrator import step_function
 from truckcool.thermal.circuit import N_U, N_X
+from truckcool.thermal.integrator import step_function
 
 DEFAULT_MAX_SUBSTEP_S = 1.0
 """Largest Rosenbrock substep; keeps the plant within 0.01 K of a tight BDF reference (tests)."""

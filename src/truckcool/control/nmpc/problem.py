@@ -36,8 +36,8 @@ from truckcool.control.base import DISTURBANCE_NAMES
 from truckcool.control.nmpc.config import NMPCConfig
 from truckcool.params import Params
 from truckcool.thermal import model
-from truckcool.thermal.integrator import rosenbrock_step_expr
 from truckcool.thermal.circuit import N_X
+from truckcool.thermal.integrator import rosenbrock_step_expr
 
 T_CL1 = 3  # index of T_cl1 in the state
 N_D = len(DISTURBANCE_NAMES)
