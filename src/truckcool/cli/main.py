@@ -28,6 +28,9 @@ def _register() -> None:
 
     cli.add_command(simulate_cmd.simulate)
     cli.add_command(params_cmd.params_command)
+    from truckcool.cli import study_cmd
+
+    study_cmd.register(cli)
     from truckcool.cli import identify_cmd
 
     cli.add_command(identify_cmd.identify)

@@ -75,10 +75,11 @@ def _print_summary(summary: dict, out: Path) -> None:
 @click.option("--cycle", default="selv-like", show_default=True,
               help="Named cycle (selv-like, vecto-long-haul, vecto-regional-delivery, "
                    "vecto-urban-delivery) or a cycle file.")
-@click.option("--ambient", "ambient_c", type=float, default=35.0, show_default=True,
+@click.option("--ambient", "ambient_c", type=float, default=40.0, show_default=True,
               help="Ambient temperature, degC.")
-@click.option("--controller", type=click.Choice(CONTROLLER_KINDS), default="pi",
-              show_default=True, help="Rule-based (Table 10), PI (Table 11) or NMPC.")
+@click.option("--controller", type=click.Choice(CONTROLLER_KINDS), default="nmpc",
+              show_default=True, help="Rule-based (Table 10), PI (Table 11) or NMPC "
+              "(Eqs. 35-36; its solver is compiled on first use, ~20 s, then cached).")
 @click.option("--config", "config", type=click.Path(dir_okay=False, path_type=Path),
               help="Run configuration TOML ([circuit], [actuators], [controller_circuit], "
                    "[nmpc], [simulation], [estimator]).")

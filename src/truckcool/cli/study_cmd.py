@@ -1,0 +1,193 @@
+"""``truckcool compare`` and ``truckcool study {horizons,weights,report}``.
+
+Every command runs its scenarios through :func:`truckcool.studies.run_study` (in-process, local
+processes, or a Dask cluster with ``--scheduler``), then rebuilds ``results.csv``,
+``tables.md`` and the figures from the per-scenario files in ``--out``. Rerunning the same
+command resumes: finished scenarios with unchanged inputs are skipped.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from pathlib import Path
+
+import click
+from rich.console import Console
+
+from truckcool.cli.options import cycles_dir_option
+from truckcool.errors import InputError
+from truckcool.report import build_report
+from truckcool.studies import (
+    PAPER_AMBIENTS_C,
+    PAPER_CYCLES,
+    TABLE6_CONFIGS,
+    ExecutionConfig,
+    StudyFiles,
+    StudyStore,
+    compare_scenarios,
+    horizon_scenarios,
+    run_study,
+    weight_scenarios,
+)
+from truckcool.studies.definitions import PAPER_CONTROLLERS, STUDY_AMBIENT_C, STUDY_CYCLE
+from truckcool.studies.scenario import CONTROLLERS
+
+
+def _split(values: tuple[str, ...]) -> list[str]:
+    """``--x a,b --x c`` -> [a, b, c], order kept, duplicates dropped."""
+    items = [v.strip() for raw in values for v in raw.split(",") if v.strip()]
+    return list(dict.fromkeys(items))
+
+
+def _floats(values: tuple[str, ...], option: str) -> list[float]:
+    out = []
+    for v in _split(values):
+        try:
+            out.append(float(v))
+        except ValueError:
+            raise InputError(f"{option} {v!r}: not a number (e.g. {option} 30,35,40)") from None
+    return out
+
+
+def _controllers(values: tuple[str, ...]) -> list[str]:
+    names = _split(values)
+    bad = [n for n in names if n not in CONTROLLERS]
+    if bad:
+        raise InputError(f"--controllers {bad[0]!r}: unknown controller; valid: "
+                         f"{', '.join(CONTROLLERS)}")
+    return names
+
+
+def _execution_options(fn: Callable) -> Callable:
+    """Options shared by every study command: output, files, where and how long to run."""
+    opts = [
+        click.option("--out", "out", required=True,
+                     type=click.Path(file_okay=False, path_type=Path),
+                     help="Study directory (created; rerun the same command to resume)."),
+        click.option("--duration", "duration_s", type=float,
+                     help="Truncate every cycle to its first seconds (smoke runs)."),
+        click.option("--jobs", "-j", type=int,
+                     help="Local worker processes [default: number of cores]; 1 runs in "
+                          "this process."),
+        click.option("--scheduler", metavar="ADDRESS",
+                     help="Run on a Dask cluster (e.g. tcp://host:8786) instead of locally."),
+        click.option("--config", "config", type=click.Path(dir_okay=False, path_type=Path),
+                     help="Run configuration TOML ([circuit], [actuators], [nmpc], ...), as "
+                          "for `truckcool simulate`; its content is part of each fingerprint."),
+        cycles_dir_option,
+        click.option("--no-figures", is_flag=True, help="Skip drawing figures."),
+        click.option("--no-progress", is_flag=True, help="No progress bar."),
+    ]
+    return functools.reduce(lambda f, o: o(f), reversed(opts), fn)
+
+
+def _check_kind(out: Path, kind: str) -> None:
+    if (out / "study.json").exists():
+        existing = StudyStore(out).read_manifest().get("kind")
+        if existing != kind:
+            raise InputError(f"{out} holds a '{existing}' study; use another --out for "
+                             f"'{kind}'")
+
+
+def _run(kind: str, scenarios, opts: dict, manifest_extra: dict | None = None) -> None:
+    out: Path = opts["out"]
+    _check_kind(out, kind)
+    if opts["duration_s"] is not None and opts["duration_s"] < 2:
+        raise InputError(f"--duration {opts['duration_s']:g}: need at least 2 s")
+    console = Console(stderr=True)
+    run = run_study(kind, scenarios, out,
+                    files=StudyFiles(params_file=opts["config"], cycles_dir=opts["cycles_dir"]),
+                    execution=ExecutionConfig(jobs=opts["jobs"], scheduler=opts["scheduler"]),
+                    progress=not opts["no_progress"], console=console,
+                    manifest_extra=manifest_extra)
+    files = build_report(out, figures=not opts["no_figures"])
+    click.echo(files.tables_md.read_text())
+    where = f" on {run.pool}" if run.pool else ""
+    console.print(f"{kind}: {len(run.computed)} computed{where}, {len(run.skipped)} already "
+                  f"done, {len(run.failed)} failed; wrote {files.results_csv}, "
+                  f"{files.tables_md}" + "".join(f", {p}" for p in files.figures),
+                  soft_wrap=True)
+    if run.failed:
+        raise click.ClickException(f"{len(run.failed)} of {len(scenarios)} scenarios failed "
+                                   f"(errors in {files.results_csv}); rerun to retry them")
+
+
+@click.command()
+@click.option("--cycles", multiple=True, metavar="NAMES",
+              help=f"Cycles, comma-separated [default: {','.join(PAPER_CYCLES)}].")
+@click.option("--ambients", multiple=True, metavar="DEGC",
+              help="Ambient temperatures, degC [default: 30,35,40].")
+@click.option("--controllers", multiple=True, metavar="NAMES",
+              help="Controllers among nmpc, pi, rb [default: all three, in this order].")
+@_execution_options
+def compare(cycles, ambients, controllers, **opts):
+    """The paper's comparison matrix: cycles x ambients x controllers (Tables 12-17, Figs. 12-14).
+
+    Writes DIR/results.csv (one row per run), DIR/tables.md and DIR/figures/tcl1_<cycle>.png.
+    """
+    cycles = _split(cycles) or list(PAPER_CYCLES)
+    ambients_c = _floats(ambients, "--ambients") or list(PAPER_AMBIENTS_C)
+    ctrls = _controllers(controllers) or list(PAPER_CONTROLLERS)
+    scenarios = compare_scenarios(cycles, ambients_c, ctrls, duration_s=opts["duration_s"])
+    _run("compare", scenarios, opts,
+         {"cycles": cycles, "ambients_c": ambients_c, "controllers": ctrls})
+
+
+@click.group()
+def study() -> None:
+    """NMPC design studies of the paper (Tables 6 and 7) and report rebuilding."""
+
+
+_cycle_option = click.option("--cycle", default=STUDY_CYCLE, show_default=True,
+                             help="Cycle of the study.")
+_ambient_option = click.option("--ambient", "ambient_c", type=float, default=STUDY_AMBIENT_C,
+                               show_default=True, help="Ambient temperature, degC.")
+
+
+@study.command(short_help="Table 6 / Fig 11: E_CS and wall time per (Ts, p, c).")
+@_cycle_option
+@_ambient_option
+@click.option("--only", "only", multiple=True, metavar="TESTS",
+              help="Run only these Table 6 tests, comma-separated (e.g. T1,T3) [default: all].")
+@_execution_options
+def horizons(cycle, ambient_c, only, **opts):
+    """Table 6 / Fig. 11: the five (Ts, p, c) NMPC configurations; E_CS and wall time."""
+    names = _split(only)
+    known = [h.test for h in TABLE6_CONFIGS]
+    bad = [n for n in names if n not in known]
+    if bad:
+        raise InputError(f"--only {bad[0]!r}: not a Table 6 test; valid: {', '.join(known)}")
+    configs = [h for h in TABLE6_CONFIGS if not names or h.test in names]
+    _run("horizons", horizon_scenarios(cycle, ambient_c, configs, duration_s=opts["duration_s"]),
+         opts)
+
+
+@study.command(short_help="Table 7: T_cl1, E_CS, e_CS per (K1, K2).")
+@_cycle_option
+@_ambient_option
+@click.option("--baselines/--no-baselines", default=True, show_default=True,
+              help="Also run the PI and RB baselines the paper compares against.")
+@_execution_options
+def weights(cycle, ambient_c, baselines, **opts):
+    """Table 7: the seven (K1, K2) pairs; mean/max T_cl1, E_CS, e_CS, 60 degC violations."""
+    _run("weights", weight_scenarios(cycle, ambient_c, duration_s=opts["duration_s"],
+                                     baselines=baselines), opts)
+
+
+@study.command(short_help="Rebuild tables and figures of a study directory.")
+@click.argument("out", type=click.Path(file_okay=False, exists=True, path_type=Path))
+@click.option("--no-figures", is_flag=True, help="Skip drawing figures.")
+def report(out, no_figures):
+    """Rebuild results.csv, tables.md and figures of the study in OUT (no simulation)."""
+    files = build_report(out, figures=not no_figures)
+    click.echo(files.tables_md.read_text())
+    Console(stderr=True).print(f"{files.n_ok} ok, {files.n_failed} failed, {files.n_missing} "
+                               f"not run; wrote {files.results_csv}, {files.tables_md}"
+                               + "".join(f", {p}" for p in files.figures), soft_wrap=True)
+
+
+def register(cli: click.Group) -> None:
+    """Add ``compare`` and ``study`` to the ``truckcool`` group."""
+    cli.add_command(compare)
+    cli.add_command(study)

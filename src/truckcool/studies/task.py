@@ -1,0 +1,195 @@
+"""The unit of work a worker runs: one scenario through ``simulation.run_case``.
+
+:func:`execute` runs in a worker process (local pool or Dask worker). It never raises for a
+failing simulation: the error and its traceback come back in the :class:`Outcome`, so one bad
+scenario cannot stop the others. Only the submitting process writes to the study directory.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import socket
+import tempfile
+import time
+import tomllib
+import traceback
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from truckcool.cycles.library import CYCLE_NAMES
+from truckcool.studies.scenario import Scenario, ScenarioInputs
+
+TIMESERIES_COLUMNS = ("t_s", "s_m", "t_cl1_c", "t_cl2_c", "t_aux_c", "t_m_c", "t_oil_c",
+                      "n_fan_rpm", "n_pump_rpm")
+"""Columns kept from a run's time series (those present), enough to redraw Figs. 12-14."""
+
+MAX_TIMESERIES_ROWS = 4000
+"""Decimation target: ~4000 points draw a 9.7 h cycle without visible aliasing of T_cl1."""
+
+
+@dataclass(frozen=True)
+class Task:
+    """A scenario and its fingerprint, shipped to a worker (its inputs travel separately)."""
+
+    scenario: Scenario
+    fingerprint: str
+    keep_timeseries: bool = True
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What came back from a worker.
+
+    Attributes
+    ----------
+    scenario_id, fingerprint : str
+        Identity and input fingerprint of the scenario.
+    status : {"ok", "error"}
+        ``error`` when the simulation raised (``error`` holds ``Type: message``).
+    summary : dict
+        ``CaseResult.summary`` (empty on error).
+    timeseries : pandas.DataFrame or None
+        Decimated time series (:data:`TIMESERIES_COLUMNS`).
+    worker : str
+        ``host:pid`` of the process that ran it.
+    started_utc, finished_utc : str
+        ISO timestamps.
+    """
+
+    scenario_id: str
+    fingerprint: str
+    status: str
+    summary: dict[str, Any]
+    timeseries: pd.DataFrame | None
+    error: str | None
+    traceback: str | None
+    worker: str
+    started_utc: str
+    finished_utc: str
+    task_wall_s: float
+
+
+def _now() -> str:
+    return datetime.now(UTC).isoformat(timespec="milliseconds")
+
+
+def decimate(ts: pd.DataFrame, max_rows: int = MAX_TIMESERIES_ROWS) -> pd.DataFrame:
+    """Keep :data:`TIMESERIES_COLUMNS` and every k-th row (first and last row always kept)."""
+    cols = [c for c in TIMESERIES_COLUMNS if c in ts.columns]
+    ts = ts[cols]
+    stride = max(1, math.ceil(len(ts) / max_rows))
+    if stride > 1:
+        keep = list(range(0, len(ts), stride))
+        if keep[-1] != len(ts) - 1:
+            keep.append(len(ts) - 1)
+        ts = ts.iloc[keep]
+    return ts.reset_index(drop=True).astype("float32")
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | float):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)  # a JSON string is a valid TOML basic string
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to a run configuration")
+
+
+def _toml_key(k: str) -> str:
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k)
+
+
+def _toml_table(prefix: str, table: dict[str, Any], lines: list[str]) -> None:
+    scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
+    subtables = {k: v for k, v in table.items() if isinstance(v, dict)}
+    if prefix and (scalars or not subtables):
+        lines.append(f"[{prefix}]")
+    lines += [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in scalars.items()]
+    for k, v in subtables.items():
+        _toml_table(f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k), v, lines)
+
+
+def run_config_text(params_text: str | None, overrides: tuple[tuple[str, float], ...]) -> str:
+    """The study's run configuration with a scenario's ``section.key`` overrides applied.
+
+    Written back as TOML: tables (nested ones such as ``[estimator.sensors]`` too) of scalars
+    and arrays, which is everything the run-configuration format uses.
+    """
+    data: dict[str, Any] = tomllib.loads(params_text) if params_text else {}
+    for key, value in overrides:
+        section, _, name = key.partition(".")
+        data.setdefault(section, {})[name] = value
+    lines: list[str] = []
+    _toml_table("", data, lines)
+    return "\n".join(lines) + "\n"
+
+
+def _materialise(inputs: ScenarioInputs, overrides: tuple[tuple[str, float], ...],
+                 scratch: Path) -> tuple[str | None, Path | None]:
+    params_file, cycles_dir = None, None
+    if inputs.params_text is not None or overrides:
+        text = run_config_text(inputs.params_text, overrides) if overrides else inputs.params_text
+        params_path = scratch / inputs.params_name
+        params_path.write_text(text)
+        params_file = str(params_path)
+    if inputs.cycle_file is not None:
+        cdir = scratch / "cycles"
+        cdir.mkdir()
+        (cdir / inputs.cycle_file[0]).write_bytes(inputs.cycle_file[1])
+        cycles_dir = cdir
+    return params_file, cycles_dir
+
+
+def execute(task: Task, inputs: ScenarioInputs) -> Outcome:
+    """Run one scenario; errors are returned, not raised.
+
+    The parameter and cycle files are recreated from ``inputs`` (their content) in a scratch
+    directory, with the scenario's parameter overrides merged into the run configuration, so
+    the run uses exactly the fingerprinted inputs.
+    """
+    scenario = task.scenario
+    started, t0 = _now(), time.perf_counter()
+    summary: dict[str, Any] = {}
+    ts = err = tb = None
+    status = "ok"
+    try:
+        from truckcool.simulation import run_case  # heavy import, done in the worker
+
+        with tempfile.TemporaryDirectory(prefix="truckcool-task-") as scratch:
+            params_file, cycles_dir = _materialise(inputs, scenario.params, Path(scratch))
+            cycle = scenario.cycle
+            if cycle not in CYCLE_NAMES and cycles_dir is not None:  # a user's cycle file
+                cycle = str(cycles_dir / inputs.cycle_file[0])
+            result = run_case(cycle, scenario.ambient_c, scenario.controller,
+                              cycles_dir=None if cycles_dir is None else str(cycles_dir),
+                              nmpc=scenario.nmpc_overrides(),
+                              params_file=params_file, duration_s=scenario.duration_s,
+                              keep_timeseries=task.keep_timeseries)
+        summary = dict(result.summary)
+        if task.keep_timeseries and result.timeseries is not None:
+            ts = decimate(result.timeseries)
+    except Exception as exc:  # noqa: BLE001 - a failing scenario must not stop the study
+        status, err, tb = "error", f"{type(exc).__name__}: {exc}", traceback.format_exc()
+    return Outcome(scenario_id=scenario.scenario_id, fingerprint=task.fingerprint, status=status,
+                   summary=summary, timeseries=ts, error=err, traceback=tb,
+                   worker=f"{socket.gethostname()}:{os.getpid()}", started_utc=started,
+                   finished_utc=_now(), task_wall_s=time.perf_counter() - t0)
+
+
+def failed_outcome(task: Task, exc: BaseException) -> Outcome:
+    """Outcome for a task whose worker died or whose future was lost (e.g. KilledWorker)."""
+    now = _now()
+    return Outcome(scenario_id=task.scenario.scenario_id, fingerprint=task.fingerprint,
+                   status="error", summary={}, timeseries=None,
+                   error=f"{type(exc).__name__}: {exc}", traceback=None, worker="?",
+                   started_utc=now, finished_utc=now, task_wall_s=float("nan"))
