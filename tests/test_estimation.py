@@ -301,8 +301,8 @@ def test_run_case_and_cli_take_an_estimator(tmp_path, capsys):
     case = run_case("selv-like", 35.0, "pi", duration_s=120, estimator="ekf", sensor_noise_k=0.2)
     assert case.summary["estimator"] == "ekf" and case.summary["est_sensor_noise_k"] == 0.2
     out = tmp_path / "run"
-    assert main(["simulate", "--duration", "120", "--estimator", "ekf", "--out", str(out),
-                 "--json"]) == 0
+    assert main(["simulate", "--controller", "pi", "--duration", "120", "--estimator", "ekf",
+                 "--out", str(out), "--json"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["estimator"] == "ekf" and "est_rmse_t_m_c" in summary
     assert summary["est_max_err_t_m_c"] is None  # 120 s run, settling time 600 s
@@ -312,7 +312,7 @@ def test_run_case_and_cli_take_an_estimator(tmp_path, capsys):
     assert rmse == pytest.approx(summary["est_rmse_t_m_c"])
     capsys.readouterr()
     bad = tmp_path / "bad"
-    assert main(["simulate", "--duration", "60", "--estimator", "ekf", "--sensor-noise", "-1",
+    assert main(["simulate", "--controller", "pi", "--duration", "60", "--estimator", "ekf", "--sensor-noise", "-1",
                  "--out", str(bad)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error:") and "noise_std_k" in err and err.count("\n") == 1
