@@ -1,0 +1,1 @@
+"""The ``truckcool`` command line: one module per subcommand family, registered in ``main``."""
