@@ -175,3 +175,22 @@ def test_bad_disturbances_refused():
     df.loc[5, "v_kmh"] = np.nan
     with pytest.raises(InputError, match="row 5"):
         simulate(PIController(), df)
+
+
+def test_vehicle_section_sets_the_heat_loads(tmp_path):
+    from truckcool.simulation import run_case
+
+    light = tmp_path / "light.toml"
+    light.write_text("[vehicle]\nm_payload_kg = 5000.0\n")
+    full = run_case("selv-like", 35.0, "rb", duration_s=1800)
+    empty = run_case("selv-like", 35.0, "rb", duration_s=1800, params_file=light)
+    q_full = full.result.inputs[:, 0].mean()
+    q_light = empty.result.inputs[:, 0].mean()
+    assert q_light < 0.9 * q_full  # a lighter truck loses less in its motors
+    assert empty.summary["t_m_mean_c"] < full.summary["t_m_mean_c"]
+    light.write_text("[vehicle]\nm_payload_kgg = 5000.0\n")
+    with pytest.raises(InputError, match="m_payload_kg"):
+        load_run_config(light)
+    light.write_text("[vehicle]\nm_payload_kg = -1.0\n")
+    with pytest.raises(InputError, match="vehicle.m_payload_kg"):
+        load_run_config(light)

@@ -325,6 +325,10 @@ def test_parameter_overrides_are_validated_and_part_of_the_identity():
         Scenario.make("selv-like", 40, "pi", params={"circuit.m_oil_kg": -1.0})
     with pytest.raises(InputError, match="section one of circuit, actuators, controller_circuit"):
         Scenario.make("selv-like", 40, "pi", params={"nmpc.k1": 3.0})
+    light = Scenario.make("selv-like", 40, "pi", params={"vehicle.m_payload_kg": 10000.0})
+    assert light.scenario_id != base.scenario_id  # payload sweeps through the vehicle table
+    with pytest.raises(InputError, match="vehicle.m_payload_kg = -5.0"):
+        Scenario.make("selv-like", 40, "pi", params={"vehicle.m_payload_kg": -5.0})
 
 
 def test_run_config_text_merges_overrides_into_the_study_config():

@@ -2,7 +2,8 @@
 
 Owns the run configuration file (TOML: ``[circuit]``, ``[actuators]`` for the plant,
 ``[controller_circuit]`` for a controller model that differs from the plant, ``[nmpc]``,
-``[simulation]``, ``[estimator]`` and ``[estimator.sensors]`` for ``--estimator ekf``), the
+``[simulation]``, ``[estimator]`` and ``[estimator.sensors]`` for ``--estimator ekf``,
+``[vehicle]`` for the vehicle of the heat loads, e.g. ``m_payload_kg``), the
 controller factory, and :func:`run_case`, the entry point of ``truckcool simulate`` and of
 every study task.
 """
@@ -30,6 +31,7 @@ from truckcool.params import (
 )
 from truckcool.simulation.loop import simulate
 from truckcool.simulation.result import SimulationResult
+from truckcool.vehicle.params import VehicleParams
 
 ControllerKind = Literal["rb", "pi", "nmpc"]
 CONTROLLER_KINDS: tuple[str, ...] = ("rb", "pi", "nmpc")
@@ -53,9 +55,12 @@ class RunConfig:
     simulation: SimulationSettings
     estimator: dict[str, Any] = field(default_factory=dict)
     """``[estimator]`` table: :class:`truckcool.estimation.EKFSettings` fields (validated)."""
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    """``[vehicle]`` table: mass, payload, resistances (paper Table 2) for the heat loads."""
 
 
-SECTIONS = ("circuit", "actuators", "controller_circuit", "nmpc", "simulation", "estimator")
+SECTIONS = ("circuit", "actuators", "controller_circuit", "nmpc", "simulation", "estimator",
+            "vehicle")
 
 
 def load_run_config(path: str | Path | None = None, *, nmpc_overrides: dict | None = None) -> RunConfig:
@@ -82,8 +87,11 @@ def load_run_config(path: str | Path | None = None, *, nmpc_overrides: dict | No
         _nmpc_config(nmpc, source)  # validate early: a typo fails before any simulation
     estimator = data.get("estimator", {})
     ekf_settings(estimator, source=source)  # validate early, like [nmpc]
+    vehicle = validate_section(VehicleParams, data.get("vehicle", {}), source=source,
+                               section="vehicle")
     return RunConfig(Params(circuit=circuit, actuators=actuators),
-                     Params(circuit=ctrl_circuit, actuators=actuators), nmpc, sim, estimator)
+                     Params(circuit=ctrl_circuit, actuators=actuators), nmpc, sim, estimator,
+                     vehicle)
 
 
 def _nmpc_module():
@@ -164,7 +172,8 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
     est = make_estimator(estimator, config.controller_params, sensor_noise_k=sensor_noise_k,
                          settings=config.estimator)
     from truckcool.vehicle import build_disturbances
-    dist = build_disturbances(cycle, float(ambient_c), cycles_dir=cycles_dir)
+    dist = build_disturbances(cycle, float(ambient_c), cycles_dir=cycles_dir,
+                              vehicle_params=config.vehicle)
     if duration_s is not None:
         if duration_s < 2:
             raise InputError(f"duration must be at least 2 s, got {duration_s}")

@@ -20,6 +20,7 @@ from typing import Any, Literal
 
 from truckcool.errors import InputError
 from truckcool.params import ActuatorParams, CircuitParams, ParamsBase, validate_section
+from truckcool.vehicle.params import VehicleParams
 
 ControllerName = Literal["rb", "pi", "nmpc"]
 CONTROLLERS: tuple[ControllerName, ...] = ("rb", "pi", "nmpc")
@@ -32,10 +33,12 @@ NMPC_OVERRIDE_KEYS = ("ts_s", "prediction_horizon", "control_horizon", "k1", "k2
 """NMPC settings a study may vary (the ``nmpc`` overrides of ``simulation.run_case``)."""
 
 PARAM_SECTIONS: dict[str, type[ParamsBase]] = {
-    "circuit": CircuitParams, "actuators": ActuatorParams, "controller_circuit": CircuitParams}
+    "circuit": CircuitParams, "actuators": ActuatorParams, "controller_circuit": CircuitParams,
+    "vehicle": VehicleParams}
 """Run-configuration tables a scenario may override key by key (``"circuit.m_oil_kg"``):
 the plant circuit (and with it the controller's model, unless ``controller_circuit`` pins it),
-the actuators, and the controller's own circuit model (model-mismatch studies)."""
+the actuators, the controller's own circuit model (model-mismatch studies) and the vehicle
+(``"vehicle.m_payload_kg"``: payload sweeps)."""
 
 
 def _canonical_json(obj: Any) -> str:
