@@ -3,22 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import click
 
 from truckcool.cli.options import cycles_dir_option
 from truckcool.errors import InputError
-
-
-def _atomic_target(path: Path):
-    """A temporary file beside ``path`` (renamed onto it once complete)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    return Path(tmp)
+from truckcool.fileio import atomic_path, save_figure
 
 
 @click.group("cycles")
@@ -94,13 +85,7 @@ def plot_cmd(cycle: str, output: Path, cycles_dir) -> None:
     ax2.plot(km, trace.grade_pct, lw=0.6, color="tab:orange", label="grade")
     ax2.set_ylabel("grade (%)", color="tab:orange")
     ax.set_title(f"{st.name}: {st.distance_km:.0f} km, {st.duration_s / 3600:.2f} h")
-    tmp = _atomic_target(output)
-    try:
-        fig.savefig(tmp, format="png", dpi=120)
-        tmp.replace(output)
-    finally:
-        plt.close(fig)
-        tmp.unlink(missing_ok=True)
+    save_figure(fig, output, format="png", dpi=120)
     click.echo(f"wrote {output}")
 
 
@@ -117,15 +102,11 @@ def disturbances_cmd(cycle: str, ambient_c: float, output: Path, cycles_dir) -> 
     if not -40.0 <= ambient_c <= 60.0:
         raise InputError(f"--ambient {ambient_c:g} degC is outside -40..60 degC")
     df = build_disturbances(cycle, ambient_c, cycles_dir=cycles_dir)
-    tmp = _atomic_target(output)
-    try:
-        meta = {k: v for k, v in df.attrs.items() if k != "energy_kwh"}
-        out = df.copy()
-        out.attrs = {"truckcool": json.dumps({**meta, "energy_kwh": df.attrs["energy_kwh"]})}
+    meta = {k: v for k, v in df.attrs.items() if k != "energy_kwh"}
+    out = df.copy()
+    out.attrs = {"truckcool": json.dumps({**meta, "energy_kwh": df.attrs["energy_kwh"]})}
+    with atomic_path(output) as tmp:
         out.to_parquet(tmp, index=False)
-        tmp.replace(output)
-    finally:
-        tmp.unlink(missing_ok=True)
     click.echo(f"wrote {output}: {len(df)} s, {df.attrs['distance_km']:.1f} km, "
                f"mean Q_loss_aux {df['q_loss_aux_w'].mean() / 1e3:.2f} kW, "
                f"mean 2 Q_loss_M {2 * df['q_loss_m_w'].mean() / 1e3:.2f} kW")

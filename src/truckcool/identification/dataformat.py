@@ -49,8 +49,6 @@ loss; fewer than two rows.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
@@ -58,6 +56,7 @@ import numpy as np
 import pandas as pd
 
 from truckcool.errors import InputError
+from truckcool.fileio import atomic_path
 from truckcool.identification.sources import derive_heat_loads
 from truckcool.params import read_toml
 
@@ -379,9 +378,7 @@ def write_campaign(campaign: Campaign, path: str | Path, *, comment: str = "") -
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     frame = campaign.to_frame()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         if path.suffix.lower() in (".parquet", ".pq"):
             frame.to_parquet(tmp, index=False)
         else:
@@ -389,10 +386,6 @@ def write_campaign(campaign: Campaign, path: str | Path, *, comment: str = "") -
                 for line in comment.splitlines():
                     fh.write(f"# {line}\n")
                 frame.to_csv(fh, index=False, float_format="%.10g")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 

@@ -17,6 +17,7 @@ matplotlib.use("Agg")  # files only; never needs a display (workers, CI)
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from truckcool.fileio import save_figure  # noqa: E402
 from truckcool.report import paper  # noqa: E402
 
 T_REF_C = 48.0
@@ -28,12 +29,7 @@ CONTROLLER_STYLE = {"nmpc": ("NMPC", "tab:blue"), "pi": ("PI", "tab:orange"),
 
 def _save(fig, path: Path) -> Path:
     """Save through a temporary name so a killed run leaves no truncated image."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    fig.savefig(tmp, dpi=120, format=path.suffix.lstrip("."))
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return save_figure(fig, path, dpi=120, format=path.suffix.lstrip("."))
 
 
 def tcl1_over_distance(records: Sequence[dict[str, Any]], cycle: str,

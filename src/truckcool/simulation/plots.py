@@ -9,13 +9,11 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from truckcool.fileio import save_figure  # noqa: E402
+
 
 def _save(fig, path: Path) -> Path:
-    tmp = path.with_name(path.stem + ".part.png")
-    fig.savefig(tmp, dpi=120, bbox_inches="tight")
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return save_figure(fig, path, dpi=120, bbox_inches="tight")
 
 
 def plot_result(result, out_dir, *, t_ref_c: float = 48.0) -> list[Path]:

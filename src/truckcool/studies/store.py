@@ -20,7 +20,6 @@ from __future__ import annotations
 import fcntl
 import json
 import os
-import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -30,24 +29,15 @@ from typing import Any
 import pandas as pd
 
 from truckcool.errors import InputError
+from truckcool.fileio import write_bytes
 from truckcool.studies.task import Outcome
 
 RECORD_FORMAT = 1
 
 
 def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that ``path`` is never seen half-written."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write ``data`` to ``path`` so that ``path`` is never seen half-written (and fsynced)."""
+    write_bytes(path, data, fsync=True, suffix=".tmp")  # records are listed as *.json
 
 
 def _json_safe(obj: Any) -> Any:

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from truckcool.fileio import write_text
 from truckcool.params import ParamsBase, quantity
 from truckcool.vehicle.maps import (
     DATA_DIR,
@@ -129,9 +130,7 @@ def _write(path: Path, header: str, columns: list[np.ndarray], fmt: list[str],
     lines = [f"# {c}" for c in comment.splitlines()] + [header]
     for row in zip(*columns, strict=True):
         lines.append(",".join(f.format(x) for f, x in zip(fmt, row, strict=True)))
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    tmp.replace(path)
+    write_text(path, "\n".join(lines) + "\n")
 
 
 def write_surrogates(out_dir: Path = DATA_DIR, sp: SurrogateParams | None = None) -> list[Path]:
