@@ -20,19 +20,23 @@ VECTO = ("vecto-long-haul", "vecto-regional-delivery", "vecto-urban-delivery")
 
 
 @pytest.fixture(scope="module")
-def traces(request):
-    import os
-    from pathlib import Path
+def _trace_cache():
+    return {}
 
-    folder = Path(os.environ.get("TRUCKCOOL_CYCLES_DIR",
-                                 Path(__file__).resolve().parents[2] / "shared/data/cycles"))
-    out = {}
-    for name in VECTO:
-        c = load_cycle(name, folder)
-        out[name] = (c, drive(c))
-    c = selv_like_cycle()
-    out["selv-like"] = (c, drive(c))
-    return out
+
+@pytest.fixture
+def traces(request, _trace_cache):
+    """(cycle, drive trace) by name, built once per module; VECTO ones need ``vecto_dir``."""
+
+    class Traces:
+        def __getitem__(self, name):
+            if name not in _trace_cache:
+                c = (selv_like_cycle() if name == "selv-like"
+                     else load_cycle(name, request.getfixturevalue("vecto_dir")))
+                _trace_cache[name] = (c, drive(c))
+            return _trace_cache[name]
+
+    return Traces()
 
 
 def test_names():

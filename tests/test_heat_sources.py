@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -22,9 +21,6 @@ from truckcool.vehicle.maps import (
     read_torque_limits,
 )
 from truckcool.vehicle.surrogates import SurrogateParams, write_surrogates
-
-FOLDER = Path(os.environ.get("TRUCKCOOL_CYCLES_DIR",
-                             Path(__file__).resolve().parents[2] / "shared/data/cycles"))
 
 
 def _within_limits(n, m):
@@ -150,8 +146,8 @@ def _ramp_cycle():
 
 @pytest.mark.parametrize("name, target_kw", [("vecto-long-haul", 18.3),
                                              ("vecto-urban-delivery", 14.1)])
-def test_mean_aux_load_near_the_paper(name, target_kw):
-    df = build_disturbances(name, 35.0, cycles_dir=FOLDER)
+def test_mean_aux_load_near_the_paper(name, target_kw, vecto_dir):
+    df = build_disturbances(name, 35.0, cycles_dir=vecto_dir)
     assert df["q_loss_aux_w"].mean() / 1e3 == pytest.approx(target_kw, rel=0.15)
     assert df["soc"].between(0, 1).all()
 

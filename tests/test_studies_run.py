@@ -4,7 +4,6 @@ the comparison CLI end to end, resuming, fingerprint-driven recomputation, failu
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import pandas as pd
@@ -29,10 +28,9 @@ def _mtimes(out: Path) -> dict[str, int]:
 
 
 @pytest.fixture(scope="module")
-def cycles_dir_module() -> Path:
+def cycles_dir_module(vecto_dir) -> Path:
     """The VECTO cycles folder (as the ``cycles_dir`` fixture, for module-scoped use)."""
-    root = Path(__file__).resolve().parents[1]
-    return Path(os.environ.get("TRUCKCOOL_CYCLES_DIR", root.parent / "shared" / "data" / "cycles"))
+    return vecto_dir
 
 
 @pytest.fixture(scope="module")

@@ -69,13 +69,8 @@ def test_torque_split_limits_and_brake():
 
 
 @pytest.fixture(scope="module")
-def long_haul():
-    import os
-    from pathlib import Path
-
-    folder = Path(os.environ.get("TRUCKCOOL_CYCLES_DIR",
-                                 Path(__file__).resolve().parents[2] / "shared/data/cycles"))
-    return build_disturbances("vecto-long-haul", 35.0, cycles_dir=folder), folder
+def long_haul(vecto_dir):
+    return build_disturbances("vecto-long-haul", 35.0, cycles_dir=vecto_dir), vecto_dir
 
 
 def test_tractive_energy_equals_force_balance(long_haul):
