@@ -21,7 +21,7 @@ from truckcool.errors import InputError
 from truckcool.estimation.base import Estimator
 from truckcool.params import Params
 from truckcool.simulation.result import SimulationResult
-from truckcool.thermal import N_X, Plant, heat_flows
+from truckcool.thermal import N_X, Plant
 
 
 def disturbance_matrix(disturbances: pd.DataFrame) -> np.ndarray:
@@ -143,7 +143,6 @@ def simulate(controller: Controller, disturbances: pd.DataFrame, *, params: Para
     wall = time.perf_counter() - wall0
     inputs = np.hstack([d, cmds])
     tail = time.perf_counter()
-    flows = heat_flows(states, inputs, params)
     result = SimulationResult(
         cycle=str(disturbances.attrs.get("cycle", "custom")),
         ambient_c=float(np.mean(d[:, 4])),
@@ -154,7 +153,7 @@ def simulate(controller: Controller, disturbances: pd.DataFrame, *, params: Para
         states_c=states, inputs=inputs,
         p_fan_w=np.asarray(fan_power_w(cmds[:, 0], params)),
         p_pump_w=np.asarray(pump_power_w(cmds[:, 1], params)),
-        flows=flows, wall_s=wall, initial_state_c=states[0].copy(),
+        circuit=plant.circuit, wall_s=wall, initial_state_c=states[0].copy(),
         diagnostics={**controller.diagnostics(),
                      **(estimator.diagnostics() if estimator is not None else {})},
         timing_s={"controller_s": t_ctrl, "plant_s": t_plant,

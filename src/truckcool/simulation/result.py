@@ -8,12 +8,14 @@ maxima, limits) exactly as the paper's Tables 12-17 report them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from truckcool.thermal import HEAT_FLOW_NAMES, INPUT_NAMES, STATE_NAMES
+from truckcool.params import CircuitParams
+from truckcool.thermal import HEAT_FLOW_NAMES, INPUT_NAMES, STATE_NAMES, heat_flows
 
 J_PER_KWH = 3.6e6
 
@@ -40,7 +42,7 @@ def limits_held(maxima_c: dict[str, float]) -> dict[str, bool]:
 
 @dataclass
 class SimulationResult:
-    """Time series and metadata of one closed-loop run.
+    """Time series and metadata of one closed-loop run (``circuit``: the plant's parameters).
 
     Arrays are sampled at the N instants t_s (1 s apart); ``inputs``, ``p_fan_w`` and
     ``p_pump_w`` hold over the interval that starts at each instant (the last row repeats the
@@ -56,11 +58,16 @@ class SimulationResult:
     inputs: np.ndarray
     p_fan_w: np.ndarray
     p_pump_w: np.ndarray
-    flows: dict[str, np.ndarray]
+    circuit: CircuitParams
     wall_s: float
     initial_state_c: np.ndarray
     diagnostics: dict[str, Any] = field(default_factory=dict)
     timing_s: dict[str, float] = field(default_factory=dict)
+
+    @cached_property
+    def flows(self) -> dict[str, np.ndarray]:
+        """Heat and mass flows at every sample (computed on first use: summaries need none)."""
+        return heat_flows(self.states_c, self.inputs, self.circuit)
 
     @property
     def distance_km(self) -> float:
