@@ -14,6 +14,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from truckcool.codegen import evaluate_columns
 from truckcool.params import ActuatorParams, CircuitParams, Params
 
 
@@ -67,10 +68,10 @@ def _eval(name: str, params: Params | None, *args):
     arrays = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in args))
     shape = arrays[0].shape
     f = _functions(params.circuit, params.actuators)[name]
-    flat = [ca.DM(x.reshape(1, -1)) for x in arrays]
     if arrays[0].size == 0:
         return np.zeros(shape)
-    out = np.asarray(f(*flat)).reshape(shape)
+    (out,) = evaluate_columns(f, *(x.reshape(1, -1) for x in arrays))
+    out = out.reshape(shape)
     return out if shape else float(out)
 
 

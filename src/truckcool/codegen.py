@@ -16,10 +16,11 @@ import os
 import shutil
 import subprocess
 import tempfile
-from functools import cache
+from functools import cache, lru_cache
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 _CFLAGS = ("-O2", "-fPIC", "-shared")
 
@@ -71,3 +72,39 @@ def library(fun: ca.Function) -> Path | None:
             shutil.copyfile(part, staged)
             os.replace(staged, lib)
     return lib
+
+
+_DIRECT_BELOW = 256
+_CHUNK = 4096
+
+
+@lru_cache(maxsize=64)
+def _mapped(fun: ca.Function, shared: tuple[int, ...]) -> ca.Function:
+    return fun.map(f"{fun.name()}_map", "serial", _CHUNK, list(shared), [])
+
+
+def evaluate_columns(fun: ca.Function, *args, shared: tuple[int, ...] = ()) -> list[np.ndarray]:
+    """Evaluate ``fun`` at many points; each argument holds one point per column.
+
+    Arguments whose index is in ``shared`` (e.g. a parameter vector) are the same for every
+    point. CasADi's implicit column repetition evaluates point by point from Python's side;
+    a ``map`` over fixed chunks is several times faster for long series (a 9.7 h day at 1 Hz).
+    Returns one (n_out, N) array per output of ``fun``.
+    """
+    cols = [np.atleast_2d(np.asarray(a, dtype=float)) for a in args]
+    n = max(c.shape[1] for i, c in enumerate(cols) if i not in shared)
+    if n < _DIRECT_BELOW:
+        res = fun(*cols)
+        res = res if isinstance(res, tuple) else (res,)
+        return [np.asarray(r, dtype=float).reshape(-1, n) for r in res]
+    mapped = _mapped(fun, tuple(shared))
+    pad = (-n) % _CHUNK
+    padded = [c if i in shared else np.pad(c, ((0, 0), (0, pad)), mode="edge")
+              for i, c in enumerate(cols)]
+    pieces = []
+    for start in range(0, n + pad, _CHUNK):
+        chunk = [c if i in shared else c[:, start:start + _CHUNK] for i, c in enumerate(padded)]
+        res = mapped(*chunk)
+        pieces.append(res if isinstance(res, tuple) else (res,))
+    return [np.hstack([np.asarray(p[j], dtype=float) for p in pieces])[:, :n]
+            for j in range(len(pieces[0]))]

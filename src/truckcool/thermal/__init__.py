@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from truckcool.codegen import evaluate_columns
 from truckcool.params import CircuitParams, Params
 from truckcool.thermal.circuit import (
     HEAT_FLOW_NAMES,
@@ -62,7 +63,8 @@ def derivatives(x, u, params: Params | CircuitParams | None = None) -> np.ndarra
     numpy.ndarray, shape (5,) or (N, 5)
     """
     xs, us = _columns(x, N_X, "x"), _columns(u, N_U, "u")
-    out = np.asarray(model().f(xs, us, _p(params))).T
+    (out,) = evaluate_columns(model().f, xs, us, _p(params)[:, None], shared=(2,))
+    out = out.T
     return out[0] if np.ndim(x) == 1 and np.ndim(u) == 1 else out
 
 
@@ -76,7 +78,7 @@ def heat_flows(x, u, params: Params | CircuitParams | None = None) -> dict:
     Values are floats for a single point, arrays of shape (N,) for N points.
     """
     xs, us = _columns(x, N_X, "x"), _columns(u, N_U, "u")
-    out = np.asarray(model().flows(xs, us, _p(params)))
+    (out,) = evaluate_columns(model().flows, xs, us, _p(params)[:, None], shared=(2,))
     single = np.ndim(x) == 1 and np.ndim(u) == 1
     return {n: (float(out[i, 0]) if single else out[i]) for i, n in enumerate(HEAT_FLOW_NAMES)}
 
@@ -84,5 +86,6 @@ def heat_flows(x, u, params: Params | CircuitParams | None = None) -> dict:
 def stored_heat_j(x, params: Params | CircuitParams | None = None):
     """Heat stored in the five nodes relative to 0 degC, J (float, or array for (N, 5))."""
     xs = _columns(x, N_X, "x")
-    out = np.asarray(model().stored_heat(xs, _p(params))).ravel()
+    (out,) = evaluate_columns(model().stored_heat, xs, _p(params)[:, None], shared=(1,))
+    out = out.ravel()
     return float(out[0]) if np.ndim(x) == 1 else out
