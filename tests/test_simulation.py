@@ -194,3 +194,20 @@ def test_vehicle_section_sets_the_heat_loads(tmp_path):
     light.write_text("[vehicle]\nm_payload_kg = -1.0\n")
     with pytest.raises(InputError, match="vehicle.m_payload_kg"):
         load_run_config(light)
+
+
+def test_summary_json_is_strict_for_a_run_without_distance(tmp_path, capsys):
+    cycle = tmp_path / "standstill.csv"
+    cycle.write_text("t_s,v_kmh,grade_pct\n" + "".join(f"{t},0,0\n" for t in range(121)))
+    out = tmp_path / "out"
+    assert main(["simulate", "--cycle", str(cycle), "--controller", "rb", "--ambient", "30",
+                 "--out", str(out), "--json"]) == 0
+    printed = capsys.readouterr().out
+
+    def refuse(token):
+        raise ValueError(f"non-standard JSON constant {token}")
+
+    for text in (printed, (out / "summary.json").read_text()):
+        summary = json.loads(text, parse_constant=refuse)  # no NaN / Infinity anywhere
+        assert summary["distance_km"] == 0.0 and summary["e_cs_kwh_per_km"] is None
+        assert summary["energy_kwh"] > 0

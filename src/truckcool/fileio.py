@@ -13,6 +13,7 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 
 @contextmanager
@@ -64,3 +65,19 @@ def save_figure(fig, path: str | Path, **savefig_kw) -> Path:
     finally:
         plt.close(fig)
     return Path(path)
+
+
+def json_safe(obj: Any) -> Any:
+    """``obj`` with non-finite floats as ``None`` (JSON has none) and numpy scalars as Python's.
+
+    Use before ``json.dumps(..., allow_nan=False)`` so every file is strict JSON.
+    """
+    if isinstance(obj, float):
+        return obj if obj == obj and abs(obj) != float("inf") else None
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    if hasattr(obj, "item"):  # numpy scalar
+        return json_safe(obj.item())
+    return obj

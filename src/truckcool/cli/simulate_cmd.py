@@ -13,7 +13,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from truckcool.estimation import ESTIMATOR_KINDS
-from truckcool.fileio import atomic_path
+from truckcool.fileio import atomic_path, json_safe
 from truckcool.simulation import CONTROLLER_KINDS, run_case
 
 
@@ -118,8 +118,10 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
     if case.estimator is not None and hasattr(case.estimator, "to_pandas"):
         frame = case.estimator.to_pandas()
         _write_atomic(out / "estimates.parquet", lambda p: frame.to_parquet(p, index=False))
-    _write_atomic(out / "summary.json", lambda p: Path(p).write_text(json.dumps(summary, indent=2)))
+    # strict JSON: an undefined figure (e_CS of a run without distance) is null, not NaN
+    text = json.dumps(json_safe(summary), indent=2, allow_nan=False)
+    _write_atomic(out / "summary.json", lambda p: Path(p).write_text(text))
     if as_json:
-        click.echo(json.dumps(summary, indent=2))
+        click.echo(text)
     else:
         _print_summary(summary, out)

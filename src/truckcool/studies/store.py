@@ -29,7 +29,7 @@ from typing import Any
 import pandas as pd
 
 from truckcool.errors import InputError
-from truckcool.fileio import write_bytes
+from truckcool.fileio import json_safe, write_bytes
 from truckcool.studies.task import Outcome
 
 RECORD_FORMAT = 1
@@ -38,19 +38,6 @@ RECORD_FORMAT = 1
 def write_atomic(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` so that ``path`` is never seen half-written (and fsynced)."""
     write_bytes(path, data, fsync=True, suffix=".tmp")  # records are listed as *.json
-
-
-def _json_safe(obj: Any) -> Any:
-    """Replace non-finite floats (JSON has none) by ``None``, recursively."""
-    if isinstance(obj, float):
-        return obj if obj == obj and abs(obj) != float("inf") else None
-    if isinstance(obj, dict):
-        return {str(k): _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
-    if hasattr(obj, "item"):  # numpy scalar
-        return _json_safe(obj.item())
-    return obj
 
 
 @dataclass(frozen=True)
@@ -108,7 +95,7 @@ class StudyStore:
 
     def write_manifest(self, manifest: dict[str, Any]) -> None:
         write_atomic(self.root / "study.json",
-                     (json.dumps(_json_safe(manifest), indent=1) + "\n").encode())
+                     (json.dumps(json_safe(manifest), indent=1) + "\n").encode())
 
     def read_manifest(self) -> dict[str, Any]:
         path = self.root / "study.json"
@@ -134,7 +121,7 @@ class StudyStore:
             "timeseries": ts_file, "worker": outcome.worker, "started_utc": outcome.started_utc,
             "finished_utc": outcome.finished_utc, "task_wall_s": outcome.task_wall_s,
         }
-        record = _json_safe(record)
+        record = json_safe(record)
         write_atomic(self.record_path(outcome.scenario_id),
                      (json.dumps(record, indent=1) + "\n").encode())
         if ts_file is None:  # a stale series of an earlier run must not be drawn
