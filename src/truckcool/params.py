@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from truckcool.errors import InputError
 
@@ -214,6 +214,35 @@ class ActuatorParams(ParamsBase):
     n_pump_max_rpm: float = quantity(5600.0, "rpm", "paper Table 9",
                                      "Highest pump speed (80 %: circuit pressure limit).", gt=0)
 
+    @model_validator(mode="after")
+    def _ranges(self) -> ActuatorParams:
+        for act in ("fan", "pump"):
+            lo, hi = getattr(self, f"n_{act}_min_rpm"), getattr(self, f"n_{act}_max_rpm")
+            rated = getattr(self, f"n_{act}_rated_rpm")
+            if not lo < hi:
+                raise ValueError(f"n_{act}_min_rpm ({lo:g}) must be below n_{act}_max_rpm "
+                                 f"({hi:g})")
+            if hi > rated:
+                raise ValueError(f"n_{act}_max_rpm ({hi:g}) must not exceed n_{act}_rated_rpm "
+                                 f"({rated:g}), the speed the power fit is scaled to")
+        return self
+
+    @property
+    def lb_rpm(self) -> np.ndarray:
+        """Lowest command [fan, pump], rpm: the one owner of the actuator ranges that the
+        simulator, the rule-based, PI and NMPC controllers all take their limits from."""
+        return np.array([self.n_fan_min_rpm, self.n_pump_min_rpm])
+
+    @property
+    def ub_rpm(self) -> np.ndarray:
+        """Highest command [fan, pump], rpm (see :attr:`lb_rpm`)."""
+        return np.array([self.n_fan_max_rpm, self.n_pump_max_rpm])
+
+    def clip_rpm(self, n_fan_rpm: float, n_pump_rpm: float) -> tuple[float, float]:
+        """A command clipped to the actuators' ranges, rpm (fan, pump)."""
+        return (min(max(float(n_fan_rpm), self.n_fan_min_rpm), self.n_fan_max_rpm),
+                min(max(float(n_pump_rpm), self.n_pump_min_rpm), self.n_pump_max_rpm))
+
 
 class Params(ParamsBase):
     """All model parameters: the circuit (thermal plant) and the actuators."""
@@ -236,8 +265,11 @@ def _one_line(err: ValidationError, source: str, section: str, model: type[BaseM
         close = difflib.get_close_matches(str(e["loc"][-1]), valid, n=1)
         hint = f"did you mean '{close[0]}'?" if close else f"valid keys: {', '.join(valid)}"
         return InputError(f"unknown key '{key}' = {e.get('input')!r}; {hint}", path=source)
+    msg = e["msg"].removeprefix("Value error, ")
+    if not e["loc"]:  # a cross-field check of the whole table
+        return InputError(f"[{section}]: {msg}" if section else msg, path=source)
     value = e.get("input")
-    return InputError(f"{key} = {value!r}: {e['msg'].lower()}", path=source)
+    return InputError(f"{key} = {value!r}: {msg[:1].lower()}{msg[1:]}", path=source)
 
 
 def validate_section(model: type[ParamsBase], data: dict[str, Any], *, source: str = "<params>",
