@@ -30,7 +30,7 @@ from truckcool.studies.executor import open_pool
 from truckcool.studies.inputs import resolve_inputs
 from truckcool.studies.scenario import ScenarioInputs
 from truckcool.studies.store import write_atomic
-from truckcool.studies.task import Outcome, decimate, run_config_text
+from truckcool.studies.task import Outcome, decimate
 
 
 def _inputs(params: str | None = None, cycle: bytes | None = None, ver: str = "1.0") -> ScenarioInputs:
@@ -331,19 +331,34 @@ def test_parameter_overrides_are_validated_and_part_of_the_identity():
         Scenario.make("selv-like", 40, "pi", params={"vehicle.m_payload_kg": -5.0})
 
 
-def test_run_config_text_merges_overrides_into_the_study_config():
-    import tomllib
+def test_study_config_text_and_scenario_overrides_go_through_the_one_schema():
+    from truckcool.simulation import run_config_from_text
 
     study = "[simulation]\ninitial_state_c = [60.0, 58.0, 57.0, 52.0, 50.0]\n" \
             "[circuit]\nm_oil_kg = 3.0\nm_cl1_kg = 20.0\n"
-    text = run_config_text(study, (("circuit.m_oil_kg", 4.5), ("controller_circuit.m_oil_kg", 3.0)))
-    data = tomllib.loads(text)
-    assert data == {"simulation": {"initial_state_c": [60.0, 58.0, 57.0, 52.0, 50.0]},
-                    "circuit": {"m_oil_kg": 4.5, "m_cl1_kg": 20.0},
-                    "controller_circuit": {"m_oil_kg": 3.0}}
-    assert tomllib.loads(run_config_text(None, (("circuit.r_m_oil_k_per_w", 4.5e-05),))) == {
-        "circuit": {"r_m_oil_k_per_w": 4.5e-05}}
-    nested = ('title = "bench"\n[estimator]\nq = 0.1\n[estimator.sensors]\nt_cl1 = true\n'
-              '[nmpc]\nmode = "fast"\n')
-    out = tomllib.loads(run_config_text(nested, (("circuit.m_cl1_kg", 22.0),)))
-    assert out == {**tomllib.loads(nested), "circuit": {"m_cl1_kg": 22.0}}
+    cfg = run_config_from_text(study, overrides=(("circuit.m_oil_kg", 4.5),
+                                                 ("controller_circuit.m_oil_kg", 3.0)))
+    assert cfg.simulation.initial_state_c == (60.0, 58.0, 57.0, 52.0, 50.0)
+    assert (cfg.circuit.m_oil_kg, cfg.circuit.m_cl1_kg) == (4.5, 20.0)
+    # the controller's model follows the plant except where pinned
+    assert (cfg.controller_circuit.m_oil_kg, cfg.controller_circuit.m_cl1_kg) == (3.0, 20.0)
+    nested = "[estimator.sensors]\nnoise_std_k = 0.1\n[nmpc]\nmode = \"fast\"\n"
+    cfg = run_config_from_text(nested, overrides=(("estimator.sensors.noise_std_k", 0.5),))
+    assert cfg.estimator.sensors.noise_std_k == 0.5
+    with pytest.raises(InputError, match=r"bench.toml: unknown key 'circuit.m_oil'"):
+        run_config_from_text("[circuit]\nm_oil = 1.0\n", source="bench.toml")
+
+
+def test_integer_overrides_stay_integers_and_types_are_checked():
+    sc = Scenario.make("selv-like", 40, "pi", params={"actuators.fan_sets": 3})
+    assert dict(sc.params)["actuators.fan_sets"] == 3
+    assert isinstance(dict(sc.params)["actuators.fan_sets"], int)
+    # a float field given an int is stored as a float: the same scenario id either way
+    a = Scenario.make("selv-like", 40, "pi", params={"vehicle.m_payload_kg": 20000})
+    b = Scenario.make("selv-like", 40, "pi", params={"vehicle.m_payload_kg": 20000.0})
+    assert a.scenario_id == b.scenario_id
+    with pytest.raises(InputError, match="actuators.fan_sets = 2.5"):
+        Scenario.make("selv-like", 40, "pi", params={"actuators.fan_sets": 2.5})
+    # cross-field checks of the schema apply to a scenario's overrides too
+    with pytest.raises(InputError, match="n_pump_min_rpm .* must be below n_pump_max_rpm"):
+        Scenario.make("selv-like", 40, "pi", params={"actuators.n_pump_min_rpm": 6000.0})

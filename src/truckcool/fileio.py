@@ -56,14 +56,15 @@ def write_text(path: str | Path, text: str, *, fsync: bool = False) -> Path:
 
 
 def save_figure(fig, path: str | Path, **savefig_kw) -> Path:
-    """Save a matplotlib figure atomically and close it."""
-    import matplotlib.pyplot as plt
-
+    """Save a matplotlib figure atomically (and close it, if pyplot manages it)."""
     try:
         with atomic_path(path) as tmp:
             fig.savefig(tmp, **savefig_kw)
     finally:
-        plt.close(fig)
+        import sys
+
+        if "matplotlib.pyplot" in sys.modules:  # a pyplot figure: release it
+            sys.modules["matplotlib.pyplot"].close(fig)
     return Path(path)
 
 

@@ -67,16 +67,14 @@ def show_cmd(cycle: str, as_json: bool, cycles_dir) -> None:
 @cycles_dir_option
 def plot_cmd(cycle: str, output: Path, cycles_dir) -> None:
     """Speed and grade of CYCLE over distance (like the paper's Fig. 10)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     if output.suffix.lower() != ".png":
         raise InputError("the plot is written as PNG: give an output file ending in .png",
                          path=output)
     cyc, trace, st = _stats(cycle, cycles_dir)
-    fig, ax = plt.subplots(figsize=(10, 3.6), constrained_layout=True)
+    fig = Figure(figsize=(10, 3.6), layout="constrained")
+    ax = fig.subplots()
     km = trace.s_m / 1000.0
     ax.plot(km, trace.v_kmh, lw=0.7, color="tab:blue", label="speed")
     ax.set_xlabel("distance (km)")

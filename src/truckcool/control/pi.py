@@ -10,14 +10,21 @@ Anti-windup by clamping (as Simulink's PID block): the integrator holds while th
 output is beyond a limit and the error pushes further into it; the integrator state is also
 kept within the output limits. Interpretation (the paper is silent): the integrator starts at
 the lower output limit, so a cold start commands minimum cooling.
+
+Percent refers to the rated speeds of the run's :class:`~truckcool.params.ActuatorParams`, and
+each loop's output limits are Table 11's intersected with that object's ranges (the one owner of
+the actuator limits), so the integrator never winds up against a limit the simulator would clip.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from pydantic import model_validator
+
 from truckcool.control.base import Command, Controller, Measurement
-from truckcool.params import ParamsBase, quantity
+from truckcool.params import ActuatorParams, ParamsBase, quantity
+from truckcool.thermal.circuit import STATE_INDEX
 
 TABLE_11 = "paper Table 11"
 
@@ -35,8 +42,14 @@ class PISettings(ParamsBase):
     pump_i: float = quantity(9759.3904, "%/(K s)", TABLE_11, "Pump integral gain.", ge=0)
     pump_min_pct: float = quantity(20.0, "%", TABLE_11, "Pump lower limit (1400 rpm).", ge=0)
     pump_max_pct: float = quantity(80.0, "%", TABLE_11, "Pump upper limit (5600 rpm).", gt=0)
-    n_fan_rated_rpm: float = quantity(2570.0, "rpm", TABLE_11, "Fan output scaling: 100 % = this.", gt=0)
-    n_pump_rated_rpm: float = quantity(7000.0, "rpm", TABLE_11, "Pump output scaling: 100 % = this.", gt=0)
+
+    @model_validator(mode="after")
+    def _ranges(self) -> PISettings:
+        for name in ("fan", "pump"):
+            lo, hi = getattr(self, f"{name}_min_pct"), getattr(self, f"{name}_max_pct")
+            if not lo < hi:
+                raise ValueError(f"{name}_min_pct ({lo:g}) must be below {name}_max_pct ({hi:g})")
+        return self
 
 
 @dataclass
@@ -67,6 +80,17 @@ class PILoop:
         return out
 
 
+def _limits_pct(lo_pct: float, hi_pct: float, lo_rpm: float, hi_rpm: float,
+                rated_rpm: float) -> tuple[float, float]:
+    """A loop's output limits, %: its own intersected with the actuator's range."""
+    lo = max(lo_pct, 100.0 * lo_rpm / rated_rpm)
+    hi = min(hi_pct, 100.0 * hi_rpm / rated_rpm)
+    if not lo < hi:
+        raise ValueError(f"PI output limits {lo_pct:g}..{hi_pct:g} % do not overlap the "
+                         f"actuator range {lo_rpm:g}..{hi_rpm:g} rpm")
+    return lo, hi
+
+
 class PIController(Controller):
     """Two independent PI loops, fan and pump, on e = T_cl1 - T_ref (paper Table 11).
 
@@ -74,15 +98,23 @@ class PIController(Controller):
     ----------
     settings : PISettings, optional
         Gains, setpoint, limits (default: the paper's).
+    actuators : ActuatorParams, optional
+        Rated speeds (100 %) and ranges of fan and pump (default: the paper's).
     """
 
     name = "pi"
 
-    def __init__(self, settings: PISettings | None = None):
+    def __init__(self, settings: PISettings | None = None,
+                 actuators: ActuatorParams | None = None):
         s = self.settings = settings or PISettings()
+        a = self.actuators = actuators or ActuatorParams()
         self.sample_time_s = s.sample_time_s
-        self.fan = PILoop(s.fan_p, s.fan_i, s.fan_min_pct, s.fan_max_pct, s.sample_time_s)
-        self.pump = PILoop(s.pump_p, s.pump_i, s.pump_min_pct, s.pump_max_pct, s.sample_time_s)
+        fan_lim = _limits_pct(s.fan_min_pct, s.fan_max_pct, a.n_fan_min_rpm, a.n_fan_max_rpm,
+                              a.n_fan_rated_rpm)
+        pump_lim = _limits_pct(s.pump_min_pct, s.pump_max_pct, a.n_pump_min_rpm,
+                               a.n_pump_max_rpm, a.n_pump_rated_rpm)
+        self.fan = PILoop(s.fan_p, s.fan_i, *fan_lim, s.sample_time_s)
+        self.pump = PILoop(s.pump_p, s.pump_i, *pump_lim, s.sample_time_s)
         self.reset()
 
     def reset(self) -> None:
@@ -90,8 +122,8 @@ class PIController(Controller):
         self.pump.reset()
 
     def step(self, meas: Measurement) -> Command:
-        s = self.settings
-        error_k = float(meas.x[3]) - s.t_ref_c
+        s, a = self.settings, self.actuators
+        error_k = float(meas.x[STATE_INDEX["t_cl1_c"]]) - s.t_ref_c
         fan_pct = self.fan.update(error_k)
         pump_pct = self.pump.update(error_k)
-        return Command(fan_pct * s.n_fan_rated_rpm / 100.0, pump_pct * s.n_pump_rated_rpm / 100.0)
+        return Command(fan_pct * a.n_fan_rated_rpm / 100.0, pump_pct * a.n_pump_rated_rpm / 100.0)

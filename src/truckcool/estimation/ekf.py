@@ -380,15 +380,19 @@ def check_kind(kind: str | None) -> str:
 
 def make_estimator(kind: str | None, params: Params | CircuitParams | None = None, *,
                    sensor_noise_k: float | None = None,
-                   settings: dict[str, Any] | None = None) -> Estimator | None:
+                   settings: EKFSettings | dict[str, Any] | None = None) -> Estimator | None:
     """The estimator named ``kind`` (None for "none"), with the filter model ``params``.
 
-    ``sensor_noise_k`` overrides the sensors' white-noise standard deviation; ``settings`` is a
-    dict of :class:`EKFSettings` fields. Bad values are a one-line InputError.
+    ``sensor_noise_k`` overrides the sensors' white-noise standard deviation; ``settings`` is
+    an :class:`EKFSettings` or a dict of its fields. Bad values are a one-line InputError.
     """
     kind = check_kind(kind)
     if kind == "none":
         return None
+    if isinstance(settings, EKFSettings):
+        if sensor_noise_k is None:
+            return ExtendedKalmanFilter(settings, params)
+        settings = settings.model_dump()
     data = dict(settings or {})
     if sensor_noise_k is not None:
         data["sensors"] = {**dict(data.get("sensors", {})), "noise_std_k": float(sensor_noise_k)}

@@ -78,19 +78,17 @@ def validate(campaign: Campaign, params: CircuitParams, split_index: int, *, x0=
 def plot_validation(result: ValidationResult, path: str | Path, *, title: str = "") -> None:
     """Measured vs simulated T_M, T_oil, T_cl1 with both windows marked (paper Fig. 9).
 
-    Written atomically (temporary file, then rename); matplotlib's Agg backend.
+    Written atomically (temporary file, then rename); a pyplot-free Figure (no backend chosen).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     from truckcool.identification.outputs import atomic_path
 
     t_min = (result.t_s - result.t_s[0]) / 60.0
     split_min = t_min[result.split_index]
     labels = {"t_m": "T_M (motor winding)", "t_oil": "T_oil", "t_cl1": "T_cl1 (coolant)"}
-    fig, axes = plt.subplots(3, 1, figsize=(10, 8.5), sharex=True, constrained_layout=True)
+    fig = Figure(figsize=(10, 8.5), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
     for ax, sig in zip(axes, ("t_m", "t_oil", "t_cl1"), strict=True):
         i = SIGNALS.index(sig)
         ax.plot(t_min, result.measured[:, i], color="0.55", lw=0.6, label="measured")
@@ -112,4 +110,3 @@ def plot_validation(result: ValidationResult, path: str | Path, *, title: str = 
         fig.suptitle(title, fontsize=10)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)

@@ -11,14 +11,11 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import pandas as pd
+from matplotlib.figure import Figure  # no pyplot: no global state, no backend switched
 
-matplotlib.use("Agg")  # files only; never needs a display (workers, CI)
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from truckcool.fileio import save_figure  # noqa: E402
-from truckcool.report import paper  # noqa: E402
+from truckcool.fileio import save_figure
+from truckcool.report import paper
 
 T_REF_C = 48.0
 """NMPC / PI target of T_cl1 (paper 3.11), drawn as a guide."""
@@ -41,8 +38,8 @@ def tcl1_over_distance(records: Sequence[dict[str, Any]], cycle: str,
     ``load(record)`` returns the stored time series (columns ``s_m``, ``t_cl1_c``). Returns the
     written path, or ``None`` when no scenario of the cycle has a time series.
     """
-    fig, axes = plt.subplots(1, len(ambients_c), figsize=(4.2 * len(ambients_c), 3.4),
-                             sharey=True, squeeze=False)
+    fig = Figure(figsize=(4.2 * len(ambients_c), 3.4))
+    axes = fig.subplots(1, len(ambients_c), sharey=True, squeeze=False)
     drawn = False
     for ax, amb in zip(axes[0], ambients_c, strict=True):
         for ctrl in controllers:
@@ -61,7 +58,6 @@ def tcl1_over_distance(records: Sequence[dict[str, Any]], cycle: str,
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("T_cl1 (degC)")
     if not drawn:
-        plt.close(fig)
         return None
     axes[0][-1].legend(loc="lower right", fontsize=8)
     fig.suptitle(f"Coolant temperature T_cl1, {paper.PAPER_CYCLE_NAMES.get(cycle, cycle)} "
@@ -75,7 +71,8 @@ def energy_vs_compute(df: pd.DataFrame, path: Path) -> Path | None:
     ok = df[df["status"] == "ok"]
     if ok.empty:
         return None
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.6))
+    fig = Figure(figsize=(9, 3.6))
+    ax1, ax2 = fig.subplots(1, 2)
     ax1.scatter(ok["wall_s"], ok["energy_kwh"], color="tab:blue")
     for r in ok.to_dict("records"):
         ax1.annotate(r["label"], (r["wall_s"], r["energy_kwh"]), textcoords="offset points",

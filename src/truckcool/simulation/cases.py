@@ -1,121 +1,52 @@
 """One scenario end to end: cycle + ambient + controller + config -> summary.
 
-Owns the run configuration file (TOML: ``[circuit]``, ``[actuators]`` for the plant,
-``[controller_circuit]`` for a controller model that differs from the plant, ``[nmpc]``,
-``[simulation]``, ``[estimator]`` and ``[estimator.sensors]`` for ``--estimator ekf``,
-``[vehicle]`` for the vehicle of the heat loads, e.g. ``m_payload_kg``), the
-controller factory, and :func:`run_case`, the entry point of ``truckcool simulate`` and of
-every study task.
+Owns the controller factory (:func:`make_controller`) and :func:`run_case`, the entry point of
+``truckcool simulate`` and of every study task. The run configuration it reads is defined in
+:mod:`truckcool.simulation.config`.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import pandas as pd
-from pydantic import Field
 
 from truckcool.control import Controller, PIController, RuleBasedController
 from truckcool.errors import InputError
-from truckcool.estimation import Estimator, ekf_settings, make_estimator
-from truckcool.params import (
-    ActuatorParams,
-    CircuitParams,
-    Params,
-    ParamsBase,
-    read_toml,
-    validate_section,
+from truckcool.estimation import Estimator, make_estimator
+from truckcool.simulation.config import (
+    RunConfig,
+    SimulationSettings,
+    load_run_config,
 )
 from truckcool.simulation.loop import simulate
 from truckcool.simulation.result import SimulationResult
-from truckcool.vehicle.params import VehicleParams
 
-ControllerKind = Literal["rb", "pi", "nmpc"]
 CONTROLLER_KINDS: tuple[str, ...] = ("rb", "pi", "nmpc")
 
-
-class SimulationSettings(ParamsBase):
-    """``[simulation]`` table of a run configuration."""
-
-    initial_state_c: list[float] | None = Field(
-        None, description="Initial [T_M, T_oil, T_aux, T_cl1, T_cl2], degC; default: all at "
-                          "the ambient temperature (soaked vehicle).")
+__all__ = ["CONTROLLER_KINDS", "CaseResult", "RunConfig", "SimulationSettings",
+           "load_run_config", "make_controller", "run_case"]
 
 
-@dataclass(frozen=True)
-class RunConfig:
-    """Everything a run file can set, validated."""
+def make_controller(kind: str, config: RunConfig | None = None) -> Controller:
+    """The controller named ``kind`` ("rb", "pi", "nmpc") set up from ``config``.
 
-    params: Params
-    controller_params: Params
-    nmpc: dict[str, Any]
-    simulation: SimulationSettings
-    estimator: dict[str, Any] = field(default_factory=dict)
-    """``[estimator]`` table: :class:`truckcool.estimation.EKFSettings` fields (validated)."""
-    vehicle: VehicleParams = field(default_factory=VehicleParams)
-    """``[vehicle]`` table: mass, payload, resistances (paper Table 2) for the heat loads."""
-
-
-SECTIONS = ("circuit", "actuators", "controller_circuit", "nmpc", "simulation", "estimator",
-            "vehicle")
-
-
-def load_run_config(path: str | Path | None = None, *, nmpc_overrides: dict | None = None) -> RunConfig:
-    """Read and validate a run configuration file (or the defaults when ``path`` is None)."""
-    data: dict[str, Any] = read_toml(path) if path is not None else {}
-    source = str(path) if path is not None else "<defaults>"
-    unknown = [k for k in data if k not in SECTIONS]
-    if unknown:
-        raise InputError(f"unknown section [{unknown[0]}]; valid sections: {', '.join(SECTIONS)}",
-                         path=source)
-    circuit = validate_section(CircuitParams, data.get("circuit", {}), source=source,
-                               section="circuit")
-    actuators = validate_section(ActuatorParams, data.get("actuators", {}), source=source,
-                                 section="actuators")
-    ctrl_circuit = validate_section(CircuitParams, {**circuit.model_dump(),
-                                                    **data.get("controller_circuit", {})},
-                                    source=source, section="controller_circuit")
-    nmpc = {**data.get("nmpc", {}), **(nmpc_overrides or {})}
-    if not isinstance(nmpc, dict):
-        raise InputError("[nmpc] must be a table", path=source)
-    sim = validate_section(SimulationSettings, data.get("simulation", {}), source=source,
-                           section="simulation")
-    if nmpc:
-        _nmpc_config(nmpc, source)  # validate early: a typo fails before any simulation
-    estimator = data.get("estimator", {})
-    ekf_settings(estimator, source=source)  # validate early, like [nmpc]
-    vehicle = validate_section(VehicleParams, data.get("vehicle", {}), source=source,
-                               section="vehicle")
-    return RunConfig(Params(circuit=circuit, actuators=actuators),
-                     Params(circuit=ctrl_circuit, actuators=actuators), nmpc, sim, estimator,
-                     vehicle)
-
-
-def _nmpc_module():
-    try:
-        from truckcool.control import nmpc
-    except ImportError as err:  # pragma: no cover - only while the NMPC is absent
-        raise InputError(f"the NMPC controller is not available in this build ({err})") from None
-    return nmpc
-
-
-def _nmpc_config(table: dict, source: str):
-    nmpc = _nmpc_module()
-    return validate_section(nmpc.NMPCConfig, table, source=source, section="nmpc")
-
-
-def make_controller(kind: str, config: RunConfig) -> Controller:
-    """The controller named ``kind`` ("rb", "pi", "nmpc") set up from ``config``."""
+    Every controller takes its settings from its own table (``[rule_based]``, ``[pi]``,
+    ``[nmpc]``) and its limits and rated speeds from ``[actuators]``, the one owner of the
+    actuator ranges; the NMPC predicts with the controller's model (``[controller_circuit]``).
+    """
+    config = config or RunConfig()
     if kind == "rb":
-        return RuleBasedController()
+        return RuleBasedController(config.rule_based, config.actuators)
     if kind == "pi":
-        return PIController()
+        return PIController(config.pi, config.actuators)
     if kind == "nmpc":
-        nmpc = _nmpc_module()
-        return nmpc.NMPCController(_nmpc_config(config.nmpc, "[nmpc]"), config.controller_params)
+        from truckcool.control.nmpc import NMPCController  # CasADi build on first use
+
+        return NMPCController(config.nmpc, config.controller_params)
     raise InputError(f"unknown controller '{kind}'; choose one of {', '.join(CONTROLLER_KINDS)}")
 
 
@@ -134,7 +65,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
              nmpc: dict | None = None, params_file: str | Path | None = None,
              duration_s: float | None = None, keep_timeseries: bool = False,
              progress=None, estimator: str | None = None, sensor_noise_k: float | None = None,
-             seed: int = 0) -> CaseResult:
+             seed: int = 0, config: RunConfig | None = None) -> CaseResult:
     """Build the disturbances of ``cycle`` at ``ambient_c`` and run ``controller`` on them.
 
     Parameters
@@ -149,7 +80,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
     nmpc : dict, optional
         NMPC settings overriding the config file's ``[nmpc]`` table.
     params_file : path, optional
-        A run configuration TOML (see :func:`load_run_config`).
+        A run configuration TOML (see :mod:`truckcool.simulation.config`).
     duration_s : float, optional
         Keep only the first ``duration_s`` seconds of the cycle.
     keep_timeseries : bool
@@ -165,9 +96,15 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         White noise standard deviation of the estimator's sensors, K (default 0.3).
     seed : int
         Seed of the run's random generator (sensor noise).
+    config : RunConfig, optional
+        An already validated run configuration, instead of ``params_file`` (a study task
+        builds it from the shipped file content and the scenario's overrides).
     """
     t0 = time.perf_counter()
-    config = load_run_config(params_file, nmpc_overrides=nmpc)
+    if config is None:
+        config = load_run_config(params_file, nmpc_overrides=nmpc)
+    elif params_file is not None or nmpc:
+        raise ValueError("give either config or params_file/nmpc, not both")
     ctrl = make_controller(controller, config)
     est = make_estimator(estimator, config.controller_params, sensor_noise_k=sensor_noise_k,
                          settings=config.estimator)

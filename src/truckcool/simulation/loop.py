@@ -104,7 +104,7 @@ def simulate(controller: Controller, disturbances: pd.DataFrame, *, params: Para
     controller.reset()
     if estimator is not None:
         estimator.reset(x.copy(), np.random.default_rng(seed))
-    cmd = Command(act.n_fan_min_rpm, act.n_pump_min_rpm)
+    cmd = Command(*act.clip_rpm(0.0, 0.0))  # least cooling until the first sample
     k_last = 0
     t_ctrl = t_plant = 0.0
     wall0 = time.perf_counter()
@@ -118,8 +118,7 @@ def simulate(controller: Controller, disturbances: pd.DataFrame, *, params: Para
             x_seen = np.asarray(estimator.update(x.copy(), applied), dtype=float)
             k_last = k
         raw = controller.step(Measurement(float(k), x_seen, d[k], d_pad[k:k + horizon], cmd))
-        cmd = Command(min(max(float(raw[0]), act.n_fan_min_rpm), act.n_fan_max_rpm),
-                      min(max(float(raw[1]), act.n_pump_min_rpm), act.n_pump_max_rpm))
+        cmd = Command(*act.clip_rpm(raw[0], raw[1]))
         tp = time.perf_counter()
         t_ctrl += tp - tc
         end = min(k + ratio, n_int)
@@ -145,11 +144,12 @@ def simulate(controller: Controller, disturbances: pd.DataFrame, *, params: Para
     tail = time.perf_counter()
     result = SimulationResult(
         cycle=str(disturbances.attrs.get("cycle", "custom")),
-        ambient_c=float(np.mean(d[:, 4])),
+        ambient_c=float(np.mean(d[:, DISTURBANCE_NAMES.index("t_amb_c")])),
         controller=controller.name,
         t_s=disturbances["t_s"].to_numpy(float),
         s_m=(disturbances["s_m"].to_numpy(float) if "s_m" in disturbances
-             else np.concatenate([[0.0], np.cumsum(d[:-1, 2] / 3.6)])),
+             else np.concatenate([[0.0], np.cumsum(d[:-1, DISTURBANCE_NAMES.index("v_kmh")]
+                                                   / 3.6)])),
         states_c=states, inputs=inputs,
         p_fan_w=np.asarray(fan_power_w(cmds[:, 0], params)),
         p_pump_w=np.asarray(pump_power_w(cmds[:, 1], params)),

@@ -19,8 +19,12 @@ from pathlib import Path
 from typing import Any, Literal
 
 from truckcool.errors import InputError
-from truckcool.params import ActuatorParams, CircuitParams, ParamsBase, validate_section
-from truckcool.vehicle.params import VehicleParams
+from truckcool.simulation.config import (
+    SECTIONS,
+    OverrideValue,
+    coerce_override,
+    run_config_from_dict,
+)
 
 ControllerName = Literal["rb", "pi", "nmpc"]
 CONTROLLERS: tuple[ControllerName, ...] = ("rb", "pi", "nmpc")
@@ -32,13 +36,12 @@ circuit model (SPEC 4) are extrapolated far outside their range."""
 NMPC_OVERRIDE_KEYS = ("ts_s", "prediction_horizon", "control_horizon", "k1", "k2")
 """NMPC settings a study may vary (the ``nmpc`` overrides of ``simulation.run_case``)."""
 
-PARAM_SECTIONS: dict[str, type[ParamsBase]] = {
-    "circuit": CircuitParams, "actuators": ActuatorParams, "controller_circuit": CircuitParams,
-    "vehicle": VehicleParams}
-"""Run-configuration tables a scenario may override key by key (``"circuit.m_oil_kg"``):
-the plant circuit (and with it the controller's model, unless ``controller_circuit`` pins it),
-the actuators, the controller's own circuit model (model-mismatch studies) and the vehicle
-(``"vehicle.m_payload_kg"``: payload sweeps)."""
+PARAM_SECTIONS: tuple[str, ...] = tuple(k for k in SECTIONS if k != "nmpc")
+"""Run-configuration tables a scenario may override key by key (``"circuit.m_oil_kg"``,
+``"vehicle.m_payload_kg"``, ``"estimator.sensors.noise_std_k"``): every table of the one schema
+(:data:`truckcool.simulation.config.SECTIONS`) but ``[nmpc]``, which has its own field. A
+``circuit`` override changes the plant and with it the controller's model, unless
+``controller_circuit`` pins that key (model-mismatch studies)."""
 
 
 def _canonical_json(obj: Any) -> str:
@@ -89,7 +92,7 @@ class Scenario:
     controller: ControllerName
     nmpc: tuple[tuple[str, float], ...] = ()
     duration_s: float | None = None
-    params: tuple[tuple[str, float], ...] = ()
+    params: tuple[tuple[str, OverrideValue], ...] = ()
     label: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
@@ -117,22 +120,26 @@ class Scenario:
         keys = [k for k, _ in self.params]
         if keys != sorted(set(keys)):
             raise InputError(f"parameter overrides must be unique and sorted, got {keys}")
-        for key, value in self.params:
-            section, _, name = key.partition(".")
-            if section not in PARAM_SECTIONS or not name:
+        for key, _ in self.params:
+            if key.partition(".")[0] not in PARAM_SECTIONS:
                 raise InputError(f"parameter override '{key}': write section.key with section "
                                  f"one of {', '.join(PARAM_SECTIONS)}")
-            # validates the name (with a did-you-mean) and the value's bounds
-            validate_section(PARAM_SECTIONS[section], {name: value}, source="scenario",
-                             section=section)
+        # the one schema: names (with a did-you-mean), types, bounds and cross-field checks
+        run_config_from_dict({}, source=f"scenario {self.cycle} {self.controller}",
+                             overrides=self.params)
 
     @classmethod
     def make(cls, cycle: str, ambient_c: float, controller: str, *,
              nmpc: dict[str, float] | None = None, duration_s: float | None = None,
-             params: dict[str, float] | None = None, label: str = "") -> Scenario:
-        """Build a scenario from plain values (``nmpc`` and ``params`` as dicts)."""
+             params: dict[str, Any] | None = None, label: str = "") -> Scenario:
+        """Build a scenario from plain values (``nmpc`` and ``params`` as dicts).
+
+        ``params`` values take the type of their field in the run-configuration schema (an
+        integer field such as ``actuators.fan_sets`` keeps an integer).
+        """
         overrides = tuple(sorted((str(k), float(v)) for k, v in (nmpc or {}).items()))
-        pars = tuple(sorted((str(k), float(v)) for k, v in (params or {}).items()))
+        pars = tuple(sorted((str(k), coerce_override(str(k), v))
+                            for k, v in (params or {}).items()))
         return cls(cycle=cycle, ambient_c=float(ambient_c), controller=controller,  # type: ignore[arg-type]
                    nmpc=overrides, duration_s=None if duration_s is None else float(duration_s),
                    params=pars, label=label)

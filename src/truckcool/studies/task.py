@@ -7,14 +7,11 @@ scenario cannot stop the others. Only the submitting process writes to the study
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import re
 import socket
 import tempfile
 import time
-import tomllib
 import traceback
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -93,69 +90,23 @@ def decimate(ts: pd.DataFrame, max_rows: int = MAX_TIMESERIES_ROWS) -> pd.DataFr
     return ts.reset_index(drop=True).astype("float32")
 
 
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int | float):
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)  # a JSON string is a valid TOML basic string
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} to a run configuration")
-
-
-def _toml_key(k: str) -> str:
-    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k)
-
-
-def _toml_table(prefix: str, table: dict[str, Any], lines: list[str]) -> None:
-    scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
-    subtables = {k: v for k, v in table.items() if isinstance(v, dict)}
-    if prefix and (scalars or not subtables):
-        lines.append(f"[{prefix}]")
-    lines += [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in scalars.items()]
-    for k, v in subtables.items():
-        _toml_table(f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k), v, lines)
-
-
-def run_config_text(params_text: str | None, overrides: tuple[tuple[str, float], ...]) -> str:
-    """The study's run configuration with a scenario's ``section.key`` overrides applied.
-
-    Written back as TOML: tables (nested ones such as ``[estimator.sensors]`` too) of scalars
-    and arrays, which is everything the run-configuration format uses.
-    """
-    data: dict[str, Any] = tomllib.loads(params_text) if params_text else {}
-    for key, value in overrides:
-        section, _, name = key.partition(".")
-        data.setdefault(section, {})[name] = value
-    lines: list[str] = []
-    _toml_table("", data, lines)
-    return "\n".join(lines) + "\n"
-
-
-def _materialise(inputs: ScenarioInputs, overrides: tuple[tuple[str, float], ...],
-                 scratch: Path) -> tuple[str | None, Path | None]:
-    params_file, cycles_dir = None, None
-    if inputs.params_text is not None or overrides:
-        text = run_config_text(inputs.params_text, overrides) if overrides else inputs.params_text
-        params_path = scratch / inputs.params_name
-        params_path.write_text(text)
-        params_file = str(params_path)
-    if inputs.cycle_file is not None:
-        cdir = scratch / "cycles"
-        cdir.mkdir()
-        (cdir / inputs.cycle_file[0]).write_bytes(inputs.cycle_file[1])
-        cycles_dir = cdir
-    return params_file, cycles_dir
+def _materialise_cycle(inputs: ScenarioInputs, scratch: Path) -> Path | None:
+    """Recreate the shipped cycle file in ``scratch``; its folder (None for generated cycles)."""
+    if inputs.cycle_file is None:
+        return None
+    cdir = scratch / "cycles"
+    cdir.mkdir()
+    (cdir / inputs.cycle_file[0]).write_bytes(inputs.cycle_file[1])
+    return cdir
 
 
 def execute(task: Task, inputs: ScenarioInputs) -> Outcome:
     """Run one scenario; errors are returned, not raised.
 
-    The parameter and cycle files are recreated from ``inputs`` (their content) in a scratch
-    directory, with the scenario's parameter overrides merged into the run configuration, so
-    the run uses exactly the fingerprinted inputs.
+    The run configuration is validated from the shipped file content with the scenario's
+    ``section.key`` overrides applied by the one schema
+    (:func:`truckcool.simulation.config.run_config_from_text`), and the cycle file is recreated
+    from its content in a scratch directory, so the run uses exactly the fingerprinted inputs.
     """
     scenario = task.scenario
     started, t0 = _now(), time.perf_counter()
@@ -163,17 +114,19 @@ def execute(task: Task, inputs: ScenarioInputs) -> Outcome:
     ts = err = tb = None
     status = "ok"
     try:
-        from truckcool.simulation import run_case  # heavy import, done in the worker
+        from truckcool.simulation import run_case, run_config_from_text  # heavy, in the worker
 
+        config = run_config_from_text(inputs.params_text, source=inputs.params_name,
+                                      overrides=scenario.params,
+                                      nmpc_overrides=scenario.nmpc_overrides())
         with tempfile.TemporaryDirectory(prefix="truckcool-task-") as scratch:
-            params_file, cycles_dir = _materialise(inputs, scenario.params, Path(scratch))
+            cycles_dir = _materialise_cycle(inputs, Path(scratch))
             cycle = scenario.cycle
             if cycle not in CYCLE_NAMES and cycles_dir is not None:  # a user's cycle file
                 cycle = str(cycles_dir / inputs.cycle_file[0])
             result = run_case(cycle, scenario.ambient_c, scenario.controller,
                               cycles_dir=None if cycles_dir is None else str(cycles_dir),
-                              nmpc=scenario.nmpc_overrides(),
-                              params_file=params_file, duration_s=scenario.duration_s,
+                              config=config, duration_s=scenario.duration_s,
                               keep_timeseries=task.keep_timeseries)
         summary = dict(result.summary)
         if task.keep_timeseries and result.timeseries is not None:

@@ -42,6 +42,10 @@ STATE_NAMES = ("t_m_c", "t_oil_c", "t_aux_c", "t_cl1_c", "t_cl2_c")
 INPUT_NAMES = ("q_loss_m_w", "q_loss_aux_w", "v_kmh", "mdot_oil_kg_s", "t_amb_c",
                "n_fan_rpm", "n_pump_rpm")
 N_X, N_U = len(STATE_NAMES), len(INPUT_NAMES)
+STATE_INDEX = {name: i for i, name in enumerate(STATE_NAMES)}
+"""Position of each state in ``x`` by name (``x[STATE_INDEX["t_cl1_c"]]``, never ``x[3]``)."""
+INPUT_INDEX = {name: i for i, name in enumerate(INPUT_NAMES)}
+"""Position of each input in ``u`` by name (the order of Eq. 31)."""
 N_MOTORS = 2  # two identical motors, same operating point (paper 3.2)
 N_PHX = 4     # two plate heat exchangers per motor (paper 3.4)
 FLOW_FLOOR_KG_S = 1e-6

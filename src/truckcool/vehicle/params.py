@@ -8,7 +8,7 @@ documented next to its field.
 
 from __future__ import annotations
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from truckcool.params import ParamsBase, quantity
 
@@ -71,6 +71,15 @@ class VehicleParams(ParamsBase):
                                  "Other electrical consumers on the DC link (cabin A/C and battery "
                                  "chiller at hot ambient, air compressor, steering, 24 V net); "
                                  "they do not heat the MT circuit.", ge=0)
+
+    @model_validator(mode="after")
+    def _ems_thresholds(self) -> VehicleParams:
+        # the EMS ramp divides by soc_fc_zero - soc_fc_full (ems.py)
+        if not self.soc_fc_full < self.soc_fc_zero:
+            raise ValueError(f"soc_fc_full ({self.soc_fc_full:g}) must be below soc_fc_zero "
+                             f"({self.soc_fc_zero:g}): the EMS ramps the fuel-cell power "
+                             "between them")
+        return self
 
     def gear_ratios(self) -> tuple[float, float, float]:
         """Total ratios of gears 1, 2, 3."""
