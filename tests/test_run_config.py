@@ -118,3 +118,28 @@ def test_importing_truckcool_leaves_the_matplotlib_backend_alone():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env={**__import__("os").environ, "MPLBACKEND": "svg"}, check=True)
     assert proc.stdout.strip().lower() == "svg"
+
+
+def test_one_json_policy_non_finite_numbers_are_null(tmp_path):
+    import ast
+    import json
+    from pathlib import Path
+
+    import truckcool
+    from truckcool.fileio import write_json
+
+    path = write_json(tmp_path / "x.json", {"a": float("inf"), "b": [float("nan"), 1.0]})
+    assert json.loads(path.read_text()) == {"a": None, "b": [None, 1.0]}
+    # every other module writes JSON through truckcool.fileio (or refuses NaN outright)
+    root = Path(truckcool.__file__).parent
+    offenders = []
+    for py in root.rglob("*.py"):
+        if py.name == "fileio.py":
+            continue
+        for node in ast.walk(ast.parse(py.read_text())):
+            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                    and node.func.attr in ("dumps", "dump")
+                    and getattr(node.func.value, "id", "") == "json"
+                    and not any(k.arg == "allow_nan" for k in node.keywords)):
+                offenders.append(f"{py.relative_to(root)}:{node.lineno}")
+    assert offenders == []

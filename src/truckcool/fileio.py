@@ -8,6 +8,7 @@ failure. A killed run therefore never leaves a half-written result behind.
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from collections.abc import Iterator
@@ -82,3 +83,15 @@ def json_safe(obj: Any) -> Any:
     if hasattr(obj, "item"):  # numpy scalar
         return json_safe(obj.item())
     return obj
+
+
+def json_text(data: Any, *, indent: int | None = 2) -> str:
+    """Strict JSON text of ``data``: the one JSON policy of truckcool (non-finite as null)."""
+    return json.dumps(json_safe(data), indent=indent, allow_nan=False)
+
+
+def write_json(path: str | Path, data: Any, *, indent: int | None = 2,
+               fsync: bool = False) -> Path:
+    """Write ``data`` as strict JSON (:func:`json_text`) to ``path`` atomically."""
+    return write_bytes(path, (json_text(data, indent=indent) + "\n").encode("utf-8"),
+                       fsync=fsync)

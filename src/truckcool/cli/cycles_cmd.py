@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import click
 
 from truckcool.cli.options import cycles_dir_option
 from truckcool.errors import InputError
-from truckcool.fileio import atomic_path, save_figure
+from truckcool.fileio import atomic_path, json_text, save_figure
 
 
 @click.group("cycles")
@@ -46,7 +45,7 @@ def show_cmd(cycle: str, as_json: bool, cycles_dir) -> None:
     _, _, st = _stats(cycle, cycles_dir)
     d = st.to_dict()
     if as_json:
-        click.echo(json.dumps(d, indent=2))
+        click.echo(json_text(d))
         return
     click.echo(f"cycle              {st.name}")
     click.echo(f"distance           {st.distance_km:.2f} km")
@@ -102,7 +101,8 @@ def disturbances_cmd(cycle: str, ambient_c: float, output: Path, cycles_dir) -> 
     df = build_disturbances(cycle, ambient_c, cycles_dir=cycles_dir)
     meta = {k: v for k, v in df.attrs.items() if k != "energy_kwh"}
     out = df.copy()
-    out.attrs = {"truckcool": json.dumps({**meta, "energy_kwh": df.attrs["energy_kwh"]})}
+    out.attrs = {"truckcool": json_text({**meta, "energy_kwh": df.attrs["energy_kwh"]},
+                                        indent=None)}
     with atomic_path(output) as tmp:
         out.to_parquet(tmp, index=False)
     click.echo(f"wrote {output}: {len(df)} s, {df.attrs['distance_km']:.1f} km, "

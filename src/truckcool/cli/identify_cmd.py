@@ -12,7 +12,6 @@ and tables go to stderr.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import click
@@ -47,6 +46,7 @@ from truckcool.errors import InputError
 def identify(data, synthetic, seed, hours, noise_free, maps, map_file, split_min,
              estimate_offsets, out_dir, as_json) -> None:
     """Identify the MT-circuit parameters from bench data and validate on held-out data."""
+    from truckcool.fileio import json_text
     from truckcool.identification import (
         BenchSettings,
         SensorNoise,
@@ -59,7 +59,6 @@ def identify(data, synthetic, seed, hours, noise_free, maps, map_file, split_min
         write_outputs,
     )
     from truckcool.identification.estimation import FitSettings
-    from truckcool.identification.outputs import finite_json
     from truckcool.identification.pipeline import split_index
     from truckcool.params import CircuitParams
 
@@ -107,12 +106,12 @@ def identify(data, synthetic, seed, hours, noise_free, maps, map_file, split_min
     files = write_outputs(report, out_dir)
 
     if as_json:
-        click.echo(json.dumps(finite_json({"files": {k: str(v) for k, v in files.items()},
+        click.echo(json_text({"files": {k: str(v) for k, v in files.items()},
                                "metrics": report.metrics_json(),
                                "parameters": {e.name: e.final for e in report.fit.estimates},
                                "fit": {"nfev": report.fit.nfev, "cost": report.fit.cost,
                                        "message": report.fit.message,
-                                       "wall_s": report.fit.wall_s}}), indent=2))
+                                       "wall_s": report.fit.wall_s}}))
         return
     console.print(_parameter_table(report))
     console.print(_metrics_table(report))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 from pathlib import Path
@@ -13,7 +12,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from truckcool.estimation import ESTIMATOR_KINDS
-from truckcool.fileio import atomic_path, json_safe
+from truckcool.fileio import atomic_path, json_text
 from truckcool.simulation import CONTROLLER_KINDS, run_case
 
 
@@ -119,7 +118,7 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
         frame = case.estimator.to_pandas()
         _write_atomic(out / "estimates.parquet", lambda p: frame.to_parquet(p, index=False))
     # strict JSON: an undefined figure (e_CS of a run without distance) is null, not NaN
-    text = json.dumps(json_safe(summary), indent=2, allow_nan=False)
+    text = json_text(summary)
     _write_atomic(out / "summary.json", lambda p: Path(p).write_text(text))
     if as_json:
         click.echo(text)

@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from truckcool.errors import InputError
+from truckcool.fileio import write_json, write_text
 from truckcool.identification.dataformat import Campaign
 from truckcool.identification.estimation import FitResult, FitSettings, fit_parameters
-from truckcool.identification.outputs import write_json, write_text
 from truckcool.identification.parameters import TABLE4_PARAMETERS
 from truckcool.identification.validation import ValidationResult, plot_validation, validate
 from truckcool.params import CircuitParams, Params, params_to_toml

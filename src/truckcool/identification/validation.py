@@ -82,7 +82,7 @@ def plot_validation(result: ValidationResult, path: str | Path, *, title: str = 
     """
     from matplotlib.figure import Figure
 
-    from truckcool.identification.outputs import atomic_path
+    from truckcool.fileio import atomic_path
 
     t_min = (result.t_s - result.t_s[0]) / 60.0
     split_min = t_min[result.split_index]

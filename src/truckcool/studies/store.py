@@ -29,7 +29,7 @@ from typing import Any
 import pandas as pd
 
 from truckcool.errors import InputError
-from truckcool.fileio import json_safe, write_bytes
+from truckcool.fileio import json_text, write_bytes
 from truckcool.studies.task import Outcome
 
 RECORD_FORMAT = 1
@@ -95,7 +95,7 @@ class StudyStore:
 
     def write_manifest(self, manifest: dict[str, Any]) -> None:
         write_atomic(self.root / "study.json",
-                     (json.dumps(json_safe(manifest), indent=1) + "\n").encode())
+                     (json_text(manifest, indent=1) + "\n").encode())
 
     def read_manifest(self) -> dict[str, Any]:
         path = self.root / "study.json"
@@ -121,9 +121,8 @@ class StudyStore:
             "timeseries": ts_file, "worker": outcome.worker, "started_utc": outcome.started_utc,
             "finished_utc": outcome.finished_utc, "task_wall_s": outcome.task_wall_s,
         }
-        record = json_safe(record)
         write_atomic(self.record_path(outcome.scenario_id),
-                     (json.dumps(record, indent=1) + "\n").encode())
+                     (json_text(record, indent=1) + "\n").encode())
         if ts_file is None:  # a stale series of an earlier run must not be drawn
             self.timeseries_path(outcome.scenario_id).unlink(missing_ok=True)
         return record
