@@ -64,6 +64,24 @@ def _print_summary(summary: dict, out: Path) -> None:
                                           else ""))
 
 
+def _forecast_table(kind: str | None, error: float | None) -> dict | None:
+    """The ``[forecast]`` overrides of ``--forecast`` / ``--forecast-error``."""
+    from truckcool.forecast import FORECAST_KINDS
+
+    table: dict = {}
+    if kind is not None:
+        if kind in FORECAST_KINDS and kind != "file":
+            table["kind"] = kind
+        elif kind == "file" or not Path(kind).suffix:
+            raise click.BadParameter(f"'{kind}': choose perfect, hold, noisy or a forecast file",
+                                     param_hint="--forecast")
+        else:
+            table.update(kind="file", file=kind)
+    if error is not None:
+        table["error"] = error
+    return table or None
+
+
 @click.command()
 @click.option("--cycle", default="selv-like", show_default=True,
               help="Named cycle (selv-like, vecto-long-haul, vecto-regional-delivery, "
@@ -91,9 +109,17 @@ def _print_summary(summary: dict, out: Path) -> None:
 @click.option("--sensor-noise", "sensor_noise_k", type=float,
               help="White noise standard deviation of the estimator's sensors, K [default 0.3].")
 @click.option("--seed", type=int, default=0, show_default=True,
-              help="Seed of the sensor noise.")
+              help="Seed of the sensor noise and of the forecast errors.")
+@click.option("--forecast", "forecast_kind", metavar="perfect|hold|noisy|FILE",
+              help="What the NMPC is told about the next 120 s: perfect (the paper's), hold "
+                   "(current values held), noisy (errors growing with lead time) or a forecast "
+                   "file (CSV/Parquet: t_s, lead_s and the disturbance columns) [default: the "
+                   "config's [forecast], else perfect].")
+@click.option("--forecast-error", type=float,
+              help="noisy: 1-sigma relative error at 120 s ahead (0.3 = 30 %; ambient 10 K x "
+                   "this) [default 0.3].")
 def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, as_json,
-             estimator, sensor_noise_k, seed):
+             estimator, sensor_noise_k, seed, forecast_kind, forecast_error):
     """Run one controller over one cycle at one ambient temperature."""
     name = Path(cycle).stem if os.sep in cycle or cycle.endswith((".vdri", ".csv")) else cycle
     out = out or Path("out") / (f"{name}-{ambient_c:g}C-{controller}"
@@ -109,7 +135,8 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
 
         case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir, params_file=config,
                         duration_s=duration_s, keep_timeseries=True, progress=report,
-                        estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed)
+                        estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed,
+                        forecast=_forecast_table(forecast_kind, forecast_error))
     out.mkdir(parents=True, exist_ok=True)
     summary = case.summary
     _write_atomic(out / "timeseries.parquet", lambda p: case.timeseries.to_parquet(p, index=False))

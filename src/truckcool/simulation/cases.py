@@ -8,7 +8,7 @@ Owns the controller factory (:func:`make_controller`) and :func:`run_case`, the 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +17,8 @@ import pandas as pd
 from truckcool.control import Controller, PIController, RuleBasedController
 from truckcool.errors import InputError
 from truckcool.estimation import Estimator, make_estimator
+from truckcool.forecast import ForecastSettings, make_forecast
+from truckcool.params import validate_section
 from truckcool.simulation.config import (
     RunConfig,
     SimulationSettings,
@@ -65,7 +67,8 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
              nmpc: dict | None = None, params_file: str | Path | None = None,
              duration_s: float | None = None, keep_timeseries: bool = False,
              progress=None, estimator: str | None = None, sensor_noise_k: float | None = None,
-             seed: int = 0, config: RunConfig | None = None) -> CaseResult:
+             seed: int = 0, config: RunConfig | None = None,
+             forecast: dict[str, Any] | None = None) -> CaseResult:
     """Build the disturbances of ``cycle`` at ``ambient_c`` and run ``controller`` on them.
 
     Parameters
@@ -99,12 +102,18 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
     config : RunConfig, optional
         An already validated run configuration, instead of ``params_file`` (a study task
         builds it from the shipped file content and the scenario's overrides).
+    forecast : dict, optional
+        ``[forecast]`` settings over the config's (``{"kind": "noisy", "error": 0.1}``).
     """
     t0 = time.perf_counter()
     if config is None:
         config = load_run_config(params_file, nmpc_overrides=nmpc)
     elif params_file is not None or nmpc:
         raise ValueError("give either config or params_file/nmpc, not both")
+    if forecast:
+        config = replace(config, forecast=validate_section(
+            ForecastSettings, {**config.forecast.model_dump(), **forecast}, source="--forecast",
+            section="forecast"))
     ctrl = make_controller(controller, config)
     est = make_estimator(estimator, config.controller_params, sensor_noise_k=sensor_noise_k,
                          settings=config.estimator)
@@ -119,7 +128,8 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         dist.attrs.update(attrs)
     t_dist = time.perf_counter() - t0
     result = simulate(ctrl, dist, params=config.params, x0=config.simulation.initial_state_c,
-                      progress=progress, estimator=est, seed=seed)
+                      progress=progress, estimator=est, seed=seed,
+                      forecast=make_forecast(config.forecast))
     result.wall_s = time.perf_counter() - t0
     result.timing_s["disturbances_s"] = t_dist
     summary = result.summary

@@ -31,6 +31,7 @@ from truckcool.control.pi import PISettings
 from truckcool.control.rule_based import RuleBasedSettings
 from truckcool.errors import InputError
 from truckcool.estimation.ekf import EKFSettings, ekf_settings
+from truckcool.forecast import ForecastSettings
 from truckcool.params import (
     ActuatorParams,
     CircuitParams,
@@ -84,6 +85,8 @@ SECTIONS: dict[str, Section] = {
     "rule_based": Section(RuleBasedSettings, "the rule-based controller's breakpoints "
                                              "(paper Table 10)"),
     "simulation": Section(SimulationSettings, "the closed-loop run: initial state"),
+    "forecast": Section(ForecastSettings, "what a predictive controller is told about the "
+                                          "disturbances ahead (perfect, hold, noisy, file)"),
     "estimator": Section(EKFSettings, "the EKF for --estimator ekf, with [estimator.sensors]"),
     "vehicle": Section(VehicleParams, "the vehicle behind the heat loads (paper Table 2), EMS"),
 }
@@ -98,7 +101,8 @@ class RunConfig:
 
     Attributes
     ----------
-    circuit, actuators, controller_circuit, nmpc, pi, rule_based, simulation, estimator, vehicle
+    circuit, actuators, controller_circuit, nmpc, pi, rule_based, simulation, forecast, estimator,
+    vehicle
         The validated tables; ``controller_circuit`` is complete (plant values where the file
         sets none).
     source : str
@@ -112,6 +116,7 @@ class RunConfig:
     pi: PISettings = field(default_factory=PISettings)
     rule_based: RuleBasedSettings = field(default_factory=RuleBasedSettings)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    forecast: ForecastSettings = field(default_factory=ForecastSettings)
     estimator: EKFSettings = field(default_factory=EKFSettings)
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     source: str = "<defaults>"
@@ -233,6 +238,7 @@ def run_config_from_dict(data: dict[str, Any], *, source: str = "<defaults>",
     return RunConfig(circuit=circuit, actuators=table("actuators"),
                      controller_circuit=ctrl_circuit, nmpc=table("nmpc"), pi=table("pi"),
                      rule_based=table("rule_based"), simulation=table("simulation"),
+                     forecast=table("forecast"),
                      estimator=ekf_settings(data.get("estimator", {}), source=source),
                      vehicle=table("vehicle"), source=source)
 

@@ -19,6 +19,7 @@ from truckcool.actuators import fan_power_w, pump_power_w
 from truckcool.control.base import DISTURBANCE_NAMES, Command, Controller, Measurement
 from truckcool.errors import InputError
 from truckcool.estimation.base import Estimator
+from truckcool.forecast import Forecast, ForecastScore, PerfectForecast
 from truckcool.params import Params
 from truckcool.simulation.result import SimulationResult
 from truckcool.thermal import N_X, Plant
@@ -57,7 +58,8 @@ def initial_state(disturbances: pd.DataFrame, x0_c=None) -> np.ndarray:
 
 def simulate(controller: Controller, disturbances: pd.DataFrame, *, params: Params | None = None,
              x0=None, plant: Plant | None = None, progress: Callable[[int, int], None] | None = None,
-             estimator: Estimator | None = None, seed: int = 0) -> SimulationResult:
+             estimator: Estimator | None = None, seed: int = 0,
+             forecast: Forecast | None = None) -> SimulationResult:
     """Run ``controller`` against the plant over the disturbance series.
 
     Parameters
@@ -79,7 +81,12 @@ def simulate(controller: Controller, disturbances: pd.DataFrame, *, params: Para
         If given, the controller sees the estimator's state instead of the true state (all five
         states measured exactly, as in the paper, when None).
     seed : int
-        Seed of the run's random generator (sensor noise of the estimator's sensors).
+        Seed of the run's random generators: the estimator's sensor noise draws from
+        ``default_rng(seed)``, the forecast's errors from an independent stream of the same seed.
+    forecast : Forecast, optional
+        What a predictive controller is told about the disturbances ahead (default:
+        :class:`~truckcool.forecast.PerfectForecast`, the paper's assumption). Every preview is
+        scored against the truth (``forecast_rmse_<channel>`` in the summary).
 
     Returns
     -------
@@ -104,6 +111,10 @@ def simulate(controller: Controller, disturbances: pd.DataFrame, *, params: Para
     controller.reset()
     if estimator is not None:
         estimator.reset(x.copy(), np.random.default_rng(seed))
+    forecast = forecast or PerfectForecast()
+    forecast.reset(d_pad, np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1,))),
+                   {"disturbances": disturbances})
+    score = ForecastScore()
     cmd = Command(*act.clip_rpm(0.0, 0.0))  # least cooling until the first sample
     k_last = 0
     t_ctrl = t_plant = 0.0
@@ -117,7 +128,10 @@ def simulate(controller: Controller, disturbances: pd.DataFrame, *, params: Para
             applied = np.hstack([d[k_last:k], cmds[k_last:k]])
             x_seen = np.asarray(estimator.update(x.copy(), applied), dtype=float)
             k_last = k
-        raw = controller.step(Measurement(float(k), x_seen, d[k], d_pad[k:k + horizon], cmd))
+        preview = forecast.preview(k, horizon) if horizon else d_pad[k:k]
+        if horizon:
+            score.add(preview, d_pad[k:k + horizon])
+        raw = controller.step(Measurement(float(k), x_seen, d[k], preview, cmd))
         cmd = Command(*act.clip_rpm(raw[0], raw[1]))
         tp = time.perf_counter()
         t_ctrl += tp - tc
@@ -155,7 +169,9 @@ def simulate(controller: Controller, disturbances: pd.DataFrame, *, params: Para
         p_pump_w=np.asarray(pump_power_w(cmds[:, 1], params)),
         circuit=plant.circuit, wall_s=wall, initial_state_c=states[0].copy(),
         diagnostics={**controller.diagnostics(),
-                     **(estimator.diagnostics() if estimator is not None else {})},
+                     **(estimator.diagnostics() if estimator is not None else {}),
+                     **(forecast.describe() if horizon else {"forecast": "none"}),
+                     **score.summary()},
         timing_s={"controller_s": t_ctrl, "plant_s": t_plant,
                   "postprocess_s": time.perf_counter() - tail},
     )
