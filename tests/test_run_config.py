@@ -26,7 +26,7 @@ def narrow(tmp_path):
     return load_run_config(path)
 
 
-@pytest.mark.parametrize("kind", ["rb", "pi"])
+@pytest.mark.parametrize("kind", ["rb", "pi", "pi-tuned"])
 def test_feedback_controllers_take_their_limits_from_the_actuators(kind, narrow):
     ctrl = make_controller(kind, narrow)
     for t in (30.0, 47.0, 49.0, 60.0, 80.0):
@@ -35,10 +35,12 @@ def test_feedback_controllers_take_their_limits_from_the_actuators(kind, narrow)
         assert 0.0 <= cmd.n_fan_rpm <= 2000.0 + 1e-9
     hot = make_controller(kind, narrow)
     cmd = hot.step(_meas(49.0 if kind == "pi" else 60.0))
-    hot.step(_meas(60.0))
+    for _ in range(600):  # the tuned PI integrates towards its limit
+        hot.step(_meas(60.0))
     # hot: the controllers ask for their highest speeds, which are the actuators' limits
     assert hot.step(_meas(60.0)).n_pump_rpm == pytest.approx(5000.0)
-    assert cmd.n_pump_rpm == pytest.approx(5000.0)
+    if kind != "pi-tuned":
+        assert cmd.n_pump_rpm == pytest.approx(5000.0)
 
 
 def test_pi_loop_limits_are_the_actuator_limits_not_table_11s(narrow):

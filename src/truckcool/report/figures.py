@@ -20,7 +20,8 @@ from truckcool.report import paper
 T_REF_C = 48.0
 """NMPC / PI target of T_cl1 (paper 3.11), drawn as a guide."""
 
-CONTROLLER_STYLE = {"nmpc": ("NMPC", "tab:blue"), "pi": ("PI", "tab:orange"),
+CONTROLLER_STYLE = {"nmpc": ("NMPC", "tab:blue"), "pi": ("PI (paper)", "tab:orange"),
+                    "pi-tuned": ("PI (tuned)", "tab:purple"),
                     "rb": ("RB", "tab:green")}
 
 

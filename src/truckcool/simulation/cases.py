@@ -20,6 +20,7 @@ from truckcool.estimation import Estimator, make_estimator
 from truckcool.forecast import ForecastSettings, make_forecast
 from truckcool.params import validate_section
 from truckcool.simulation.config import (
+    CONTROLLER_KINDS,
     RunConfig,
     SimulationSettings,
     load_run_config,
@@ -27,14 +28,12 @@ from truckcool.simulation.config import (
 from truckcool.simulation.loop import simulate
 from truckcool.simulation.result import SimulationResult
 
-CONTROLLER_KINDS: tuple[str, ...] = ("rb", "pi", "nmpc")
-
 __all__ = ["CONTROLLER_KINDS", "CaseResult", "RunConfig", "SimulationSettings",
            "load_run_config", "make_controller", "run_case"]
 
 
 def make_controller(kind: str, config: RunConfig | None = None) -> Controller:
-    """The controller named ``kind`` ("rb", "pi", "nmpc") set up from ``config``.
+    """The controller named ``kind`` (one of :data:`CONTROLLER_KINDS`) set up from ``config``.
 
     Every controller takes its settings from its own table (``[rule_based]``, ``[pi]``,
     ``[nmpc]``) and its limits and rated speeds from ``[actuators]``, the one owner of the
@@ -45,6 +44,10 @@ def make_controller(kind: str, config: RunConfig | None = None) -> Controller:
         return RuleBasedController(config.rule_based, config.actuators)
     if kind == "pi":
         return PIController(config.pi, config.actuators)
+    if kind == "pi-tuned":
+        from truckcool.control.tuned_pi import TunedPIController
+
+        return TunedPIController(config.pi_tuned, config.controller_params)
     if kind == "nmpc":
         from truckcool.control.nmpc import NMPCController  # CasADi build on first use
 
@@ -77,7 +80,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         A named cycle (``selv-like``, ``vecto-long-haul``, ...) or a path to a cycle file.
     ambient_c : float
         Constant ambient temperature, degC.
-    controller : {"rb", "pi", "nmpc"}
+    controller : {"rb", "pi", "pi-tuned", "nmpc"}
     cycles_dir : path, optional
         Folder of the VECTO cycles (else ``TRUCKCOOL_CYCLES_DIR``).
     nmpc : dict, optional

@@ -29,6 +29,7 @@ from pydantic import Field, field_validator
 from truckcool.control.nmpc.config import NMPCConfig
 from truckcool.control.pi import PISettings
 from truckcool.control.rule_based import RuleBasedSettings
+from truckcool.control.tuned_pi import TunedPISettings
 from truckcool.errors import InputError
 from truckcool.estimation.ekf import EKFSettings, ekf_settings
 from truckcool.forecast import ForecastSettings
@@ -82,6 +83,8 @@ SECTIONS: dict[str, Section] = {
                                                  "EKF), keys that differ from [circuit]"),
     "nmpc": Section(NMPCConfig, "the NMPC's problem and solver settings (paper Tables 8-9)"),
     "pi": Section(PISettings, "the PI controller's gains, setpoint and limits (paper Table 11)"),
+    "pi_tuned": Section(TunedPISettings, "the model-tuned PI (pi-tuned): operating point and "
+                                         "SIMC closed-loop time constant"),
     "rule_based": Section(RuleBasedSettings, "the rule-based controller's breakpoints "
                                              "(paper Table 10)"),
     "simulation": Section(SimulationSettings, "the closed-loop run: initial state"),
@@ -92,6 +95,10 @@ SECTIONS: dict[str, Section] = {
 }
 """Every table of a run configuration, in the order ``truckcool params --toml`` writes them."""
 
+CONTROLLER_KINDS: tuple[str, ...] = ("rb", "pi", "pi-tuned", "nmpc")
+"""Every controller a run can name: rule-based (Table 10), the paper's PI (Table 11), the PI
+tuned from the model (:mod:`truckcool.control.tuned_pi`) and the NMPC (Eqs. 35-36)."""
+
 OverrideValue = bool | int | float | str | tuple[float, ...]
 
 
@@ -101,8 +108,8 @@ class RunConfig:
 
     Attributes
     ----------
-    circuit, actuators, controller_circuit, nmpc, pi, rule_based, simulation, forecast, estimator,
-    vehicle
+    circuit, actuators, controller_circuit, nmpc, pi, pi_tuned, rule_based, simulation, forecast,
+    estimator, vehicle
         The validated tables; ``controller_circuit`` is complete (plant values where the file
         sets none).
     source : str
@@ -114,6 +121,7 @@ class RunConfig:
     controller_circuit: CircuitParams = field(default_factory=CircuitParams)
     nmpc: NMPCConfig = field(default_factory=NMPCConfig)
     pi: PISettings = field(default_factory=PISettings)
+    pi_tuned: TunedPISettings = field(default_factory=TunedPISettings)
     rule_based: RuleBasedSettings = field(default_factory=RuleBasedSettings)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     forecast: ForecastSettings = field(default_factory=ForecastSettings)
@@ -237,6 +245,7 @@ def run_config_from_dict(data: dict[str, Any], *, source: str = "<defaults>",
                                     source=source, section="controller_circuit")
     return RunConfig(circuit=circuit, actuators=table("actuators"),
                      controller_circuit=ctrl_circuit, nmpc=table("nmpc"), pi=table("pi"),
+                     pi_tuned=table("pi_tuned"),
                      rule_based=table("rule_based"), simulation=table("simulation"),
                      forecast=table("forecast"),
                      estimator=ekf_settings(data.get("estimator", {}), source=source),

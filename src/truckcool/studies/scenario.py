@@ -16,18 +16,19 @@ import re
 from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from truckcool.errors import InputError
 from truckcool.simulation.config import (
+    CONTROLLER_KINDS,
     SECTIONS,
     OverrideValue,
     coerce_override,
     run_config_from_dict,
 )
 
-ControllerName = Literal["rb", "pi", "nmpc"]
-CONTROLLERS: tuple[ControllerName, ...] = ("rb", "pi", "nmpc")
+ControllerName = str
+CONTROLLERS: tuple[ControllerName, ...] = CONTROLLER_KINDS
 
 AMBIENT_RANGE_C = (-40.0, 60.0)
 """Ambient temperatures a scenario accepts, degC: beyond them the fluid-property fits of the
@@ -72,7 +73,8 @@ class Scenario:
         Cycle name as ``simulation.run_case`` knows it (``selv-like``, ``vecto-long-haul``, ...).
     ambient_c : float
         Constant ambient temperature, degC.
-    controller : {"rb", "pi", "nmpc"}
+    controller : str
+        One of :data:`truckcool.simulation.config.CONTROLLER_KINDS`.
         Controller under test.
     nmpc : tuple of (str, float)
         NMPC overrides (keys from :data:`NMPC_OVERRIDE_KEYS`), sorted by key; empty means the

@@ -26,7 +26,7 @@ from truckcool.thermal.circuit import (
 )
 from truckcool.thermal.plant import Plant
 
-__all__ = ["derivatives", "heat_flows", "stored_heat_j", "Plant", "model", "CircuitModel",
+__all__ = ["derivatives", "heat_flows", "stored_heat_j", "steady_state", "Plant", "model", "CircuitModel",
            "STATE_NAMES", "INPUT_NAMES", "HEAT_FLOW_NAMES", "N_X", "N_U"]
 
 
@@ -89,3 +89,45 @@ def stored_heat_j(x, params: Params | CircuitParams | None = None):
     (out,) = evaluate_columns(model().stored_heat, xs, _p(params)[:, None], shared=(1,))
     out = out.ravel()
     return float(out[0]) if np.ndim(x) == 1 else out
+
+
+def steady_state(u, params: Params | CircuitParams | None = None, x0_c=None) -> np.ndarray:
+    """The state at which the circuit is in equilibrium under the constant input ``u``, degC.
+
+    Solves ``f(x, u) = 0`` with the model's exact Jacobian (SciPy ``fsolve``, MINPACK hybrd).
+
+    Parameters
+    ----------
+    u : array_like, shape (7,)
+        Input in the order of Eq. 31.
+    params : Params or CircuitParams, optional
+    x0_c : array_like, shape (5,), optional
+        Initial guess, degC (default: 20 K above the ambient temperature of ``u``).
+
+    Returns
+    -------
+    numpy.ndarray, shape (5,)
+
+    Raises
+    ------
+    RuntimeError
+        When the solve does not converge (no equilibrium near the guess).
+    """
+    from scipy.optimize import fsolve
+
+    u = np.asarray(u, dtype=float).reshape(N_U)
+    pv = _p(params)
+    m = model()
+    x0 = np.full(N_X, u[INPUT_NAMES.index("t_amb_c")] + 20.0) if x0_c is None else x0_c
+
+    def fun(x):
+        return np.asarray(m.f(x, u, pv), dtype=float).ravel()
+
+    def jac(x):
+        return np.asarray(m.jac_x(x, u, pv), dtype=float)
+
+    x, info, ier, msg = fsolve(fun, np.asarray(x0, float), fprime=jac, xtol=1e-12,
+                               full_output=True)
+    if ier != 1 or np.max(np.abs(fun(x))) > 1e-9:
+        raise RuntimeError(f"no steady state found near {np.round(x0, 1)} degC: {msg}")
+    return x
