@@ -135,5 +135,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
                       forecast=make_forecast(config.forecast))
     result.wall_s = time.perf_counter() - t0
     result.timing_s["disturbances_s"] = t_dist
-    summary = result.summary
+    n = config.nmpc
+    summary = {**result.summary,
+               **result.cost_terms(k1=n.k1, k2=n.k2, t_ref_c=n.t_ref_c, ts_s=n.ts_s)}
     return CaseResult(summary, result.to_pandas() if keep_timeseries else None, result, est)

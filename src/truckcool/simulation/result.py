@@ -108,6 +108,21 @@ class SimulationResult:
         ordered.update(self.diagnostics)
         return ordered
 
+    def cost_terms(self, *, k1: float, k2: float, t_ref_c: float, ts_s: float
+                   ) -> dict[str, float]:
+        """The paper's cost J (Eq. 35) of this run, the same way for every controller.
+
+        Returns ``j_total``, ``j_temp``, ``j_energy`` (:func:`truckcool.control.cost.
+        closed_loop_cost`) and ``t_cl1_above_ref_s``, the seconds with T_cl1 above ``t_ref_c``.
+        """
+        from truckcool.control.cost import closed_loop_cost
+
+        t_cl1 = self.states_c[:, STATE_NAMES.index("t_cl1_c")]
+        out = closed_loop_cost(self.t_s - self.t_s[0], t_cl1, self.p_fan_w + self.p_pump_w,
+                               k1=k1, k2=k2, t_ref_c=t_ref_c, ts_s=ts_s)
+        out["t_cl1_above_ref_s"] = float(np.sum(t_cl1[:-1] > t_ref_c))
+        return out
+
     def to_pandas(self) -> pd.DataFrame:
         """One row per second: time, distance, states, inputs, actuator powers, heat flows."""
         data: dict[str, Any] = {"t_s": self.t_s, "s_m": self.s_m}
