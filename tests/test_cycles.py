@@ -7,12 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from truckcool.cycles import CYCLE_NAMES, Cycle, drive, load_cycle, read_cycle_file
-from truckcool.cycles.driver import DriverParams
+from truckcool.cycles import CYCLE_NAMES, Cycle, load_cycle, read_cycle_file
 from truckcool.cycles.selv import SelvLikeParams, generate_rows, selv_like_cycle
 from truckcool.cycles.stats import cycle_statistics, runs
 from truckcool.errors import InputError
-from truckcool.vehicle import VehicleParams
+from truckcool.vehicle import DriverParams, VehicleParams, drive
 from truckcool.vehicle.longitudinal import motor_operation, road_forces_n
 from truckcool.vehicle.maps import load_torque_limits
 

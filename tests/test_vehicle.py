@@ -9,10 +9,10 @@ import pandas as pd
 import pytest
 
 from truckcool.actuators import oil_mass_flow_kg_s
-from truckcool.cycles import Cycle, drive
+from truckcool.cycles import Cycle
 from truckcool.errors import InputError
 from truckcool.params import validate_section
-from truckcool.vehicle import COLUMNS, VehicleParams, build_disturbances
+from truckcool.vehicle import COLUMNS, VehicleParams, build_disturbances, drive
 from truckcool.vehicle.longitudinal import (
     GearState,
     gear_sequence,

@@ -29,8 +29,9 @@ def list_cmd() -> None:
 
 
 def _stats(name: str, cycles_dir):
-    from truckcool.cycles import drive, load_cycle
+    from truckcool.cycles import load_cycle
     from truckcool.cycles.stats import cycle_statistics
+    from truckcool.vehicle import drive
 
     cycle = load_cycle(name, cycles_dir)
     trace = drive(cycle)

@@ -14,7 +14,8 @@ import numpy as np
 import pandas as pd
 
 from truckcool.actuators import oil_mass_flow_kg_s
-from truckcool.cycles import Cycle, drive, load_cycle
+from truckcool.cycles import Cycle, load_cycle
+from truckcool.vehicle.driver import drive
 from truckcool.vehicle.ems import run_ems
 from truckcool.vehicle.longitudinal import motor_operation, road_forces_n
 from truckcool.vehicle.maps import (
