@@ -39,7 +39,7 @@ from truckcool.cycles.model import Cycle, DriveTrace
 from truckcool.cycles.selv import FILL_ROW, FILL_TO_S
 from truckcool.errors import InputError
 from truckcool.params import ParamsBase, quantity
-from truckcool.vehicle.longitudinal import GearState
+from truckcool.vehicle.longitudinal import GearState, max_tractive_force_n, resistance_n
 from truckcool.vehicle.maps import load_torque_limits
 from truckcool.vehicle.params import VehicleParams
 
@@ -229,28 +229,16 @@ class _Limits:
 class _Traction:
     """The vehicle side of the driver model: the acceleration its drive allows in a gear."""
 
-    def __init__(self, vp, torque_limits):
+    def __init__(self, vp: VehicleParams, torque_limits):
         self.vp = vp
-        self.m_in = vp.m_inertial_kg
-        self.mg = vp.m_total_kg * vp.g_m_s2
-        self.k_aero = 0.5 * vp.c_w * vp.a_front_m2 * vp.rho_air_kg_m3
-        self.ratios = vp.gear_ratios()
-        self.lim_n, self.lim_m = torque_limits.n_rpm.tolist(), torque_limits.max_nm.tolist()
-        self.wheel_rpm_per_m_s = 60.0 / (2.0 * math.pi * vp.r_dyn_m)
-        self.k_force = vp.n_motors * vp.eta_drivetrain / vp.r_dyn_m
+        self.m_max_nm = torque_limits.m_max_nm
 
     def max_acceleration(self, v: float, gear: int, grade_pct: float) -> float:
-        """Largest acceleration (m/s2) at speed v (m/s) in a gear on a grade (%)."""
-        alpha = math.atan(grade_pct / 100.0)
-        f_res = self.mg * (self.vp.f_roll * math.cos(alpha) + math.sin(alpha)) \
-            + self.k_aero * v * v
-        # drive torque and power limit in this gear (as longitudinal.max_tractive_force_n)
-        i_tot = self.ratios[gear - 1]
-        f_max = self.k_force * i_tot * _interp(self.lim_n, self.lim_m,
-                                               v * self.wheel_rpm_per_m_s * i_tot)
-        if v > 0:
-            f_max = min(f_max, self.vp.p_wheel_peak_w / v)
-        return (f_max - f_res) / self.m_in
+        """Largest acceleration (m/s2) at speed v (m/s) in a gear on a grade (%): the drive's
+        torque and power limit less the road's resistance."""
+        f_max = max_tractive_force_n(v, gear, self.vp, self.m_max_nm)
+        f_roll, f_grade, f_aero = resistance_n(v, grade_pct, self.vp)
+        return float((f_max - (f_roll + f_grade + f_aero)) / self.vp.m_inertial_kg)
 
 
 def _towards_target(v: float, target: float, a_drive: float, lim: _Limits) -> float:

@@ -25,6 +25,25 @@ from truckcool.vehicle.params import VehicleParams
 KMH = 3.6
 
 
+def resistance_n(v_m_s, grade_pct, vp: VehicleParams) -> tuple:
+    """Rolling, grade and aerodynamic resistance (N) of a rolling vehicle (Eqs. 6-8).
+
+    The one definition of the driving resistances: the backward model (:func:`road_forces_n`)
+    and the driver model (:mod:`.driver`, what the drive has left to accelerate with) use it.
+    Floats or arrays (speed m/s, grade %).
+
+    Returns
+    -------
+    tuple
+        ``(f_roll_n, f_grade_n, f_aero_n)``.
+    """
+    alpha = np.arctan(np.asarray(grade_pct, dtype=float) / 100.0)
+    f_roll = vp.f_roll * vp.m_total_kg * vp.g_m_s2 * np.cos(alpha)
+    f_grade = vp.m_total_kg * vp.g_m_s2 * np.sin(alpha)
+    f_aero = 0.5 * vp.c_w * vp.a_front_m2 * vp.rho_air_kg_m3 * np.asarray(v_m_s, dtype=float)**2
+    return f_roll, f_grade, f_aero
+
+
 def road_forces_n(v_m_s, a_m_s2, grade_pct, vp: VehicleParams) -> dict[str, np.ndarray]:
     """Driving-resistance components (N) of Eqs. 6-10, vectorised.
 
@@ -33,11 +52,10 @@ def road_forces_n(v_m_s, a_m_s2, grade_pct, vp: VehicleParams) -> dict[str, np.n
     """
     v = np.asarray(v_m_s, dtype=float)
     a = np.asarray(a_m_s2, dtype=float)
-    alpha = np.arctan(np.asarray(grade_pct, dtype=float) / 100.0)
+    f_roll, f_grade, f_aero = resistance_n(v, grade_pct, vp)
     moving = (v > 0) | (a != 0)
-    f_roll = np.where(moving, vp.f_roll * vp.m_total_kg * vp.g_m_s2 * np.cos(alpha), 0.0)
-    f_grade = np.where(moving, vp.m_total_kg * vp.g_m_s2 * np.sin(alpha), 0.0)
-    f_aero = 0.5 * vp.c_w * vp.a_front_m2 * vp.rho_air_kg_m3 * v**2
+    f_roll = np.where(moving, f_roll, 0.0)
+    f_grade = np.where(moving, f_grade, 0.0)
     f_acc = vp.m_inertial_kg * a
     return {"f_roll_n": f_roll, "f_grade_n": f_grade, "f_aero_n": f_aero, "f_acc_n": f_acc,
             "f_total_n": f_roll + f_grade + f_aero + f_acc}
