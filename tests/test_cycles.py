@@ -8,10 +8,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from truckcool.cycles import CYCLE_NAMES, Cycle, load_cycle, read_cycle_file
-from truckcool.cycles.selv import SelvLikeParams, generate_rows, selv_like_cycle
+from truckcool.cycles.selv import (
+    FILL_ROW,
+    FILL_TO_S,
+    SelvLikeParams,
+    generate_rows,
+    selv_like_cycle,
+)
 from truckcool.cycles.stats import cycle_statistics, runs
 from truckcool.errors import InputError
-from truckcool.vehicle import DriverParams, VehicleParams, drive
+from truckcool.vehicle import DriverParams, VehicleParams, drive, sized_cycle
 from truckcool.vehicle.longitudinal import motor_operation, road_forces_n
 from truckcool.vehicle.maps import load_torque_limits
 
@@ -50,9 +56,10 @@ def test_distance_matches_cycle(traces, name):
     assert np.array_equal(tr.t_s, np.arange(len(tr)))
 
 
-@pytest.mark.parametrize("name", VECTO)
+@pytest.mark.parametrize("name", [*VECTO, "selv-like"])
 def test_stops_are_honoured(traces, name):
     c, tr = traces[name]
+    c = sized_cycle(c)  # the selv-like break: sized by the driver model
     still = runs(tr.v_kmh <= 1e-9)
     for s_stop, v, dwell in zip(c.s_m, c.v_kmh, c.stop_s, strict=True):
         if v > 0 and dwell == 0:
@@ -177,6 +184,27 @@ def test_selv_like_matches_published_statistics(traces):
     assert 40 <= st.acc_event_longest_s <= 56
     # a highway and rural route: most of the distance at 60 km/h or more
     assert np.mean(tr.v_kmh[tr.v_kmh > 0] >= 55) > 0.7
+
+
+def test_a_fill_stop_fills_the_cycle_to_its_duration_for_every_vehicle():
+    # 2 km at 60 km/h, a stop of 0 s marked as filling the cycle to 900 s, 1 km more
+    c = Cycle(name="fill", kind="distance", s_m=np.array([0.0, 2000.0, 2000.0, 3000.0]),
+              v_kmh=np.array([60.0, 0.0, 60.0, 0.0]), grade_pct=np.array([0.0, 0.0, 1.0, 0.0]),
+              stop_s=np.zeros(4), notes={FILL_TO_S: 900.0, FILL_ROW: 1})
+    tr = drive(c)
+    assert tr.duration_s == 900.0
+    sized = sized_cycle(c)
+    assert FILL_TO_S not in sized.notes and sized.notes["break_s"] == sized.stop_s[1] > 600
+    # the standstill at the stop lasts the break (samples - 1 = seconds)
+    still = [b - a - 1 for a, b in runs(tr.v_kmh <= 1e-9) if abs(tr.s_m[a] - 2000.0) < 0.5]
+    assert max(still) >= sized.stop_s[1]
+    # the break is sized with the reference truck: a heavier one drives the same cycle
+    heavy = drive(c, VehicleParams(m_payload_kg=40000.0))
+    assert sized_cycle(c).stop_s[1] == sized.stop_s[1]
+    assert heavy.s_m[-1] == pytest.approx(3000.0, abs=0.5)
+    assert not np.array_equal(heavy.v_kmh, tr.v_kmh[: len(heavy)])
+    # and the selv-like cycle's break brings the reference truck to the published 34 895 s
+    assert drive(selv_like_cycle()).duration_s == SelvLikeParams().duration_s
 
 
 def test_selv_like_is_deterministic_and_seeded():

@@ -7,6 +7,7 @@ at 0.25 s, so a noise-free record is reproduced by the truth to a few mK.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -23,16 +24,14 @@ from truckcool.identification import (
     run_bench,
     signal_metrics,
 )
-from truckcool.identification.bench import thermostat
-from truckcool.identification.estimation import (
-    FitSettings,
-    identifiability,
-    initial_state,
-    unit_covariance,
-)
+from truckcool.identification.bench import disturbance_profile, thermostat
+from truckcool.identification.estimation import FitSettings, initial_state
 from truckcool.identification.trajectory import TrajectoryModel
+from truckcool.identification.uncertainty import identifiability, unit_covariance
 from truckcool.params import CircuitParams, load_params
 from truckcool.thermal import Plant
+from truckcool.vehicle import VehicleParams
+from truckcool.vehicle.longitudinal import gear_sequence, wheel_speed_rpm
 
 TRUTH = CircuitParams()
 SCALE = np.array([p.initial for p in TABLE4_PARAMETERS])
@@ -148,6 +147,26 @@ def test_bench_campaign_shape():
     full = (t_min >= 101) & (t_min < 129)
     assert c.q_loss_m_w[full].mean() > 10_000 and np.all(c.v_kmh[full] == 80.0)
     assert c.measured().max() < 110 and c.n_pump_rpm.min() >= 1400 and c.n_fan_rpm.max() <= 2570
+
+
+def test_bench_motor_speed_is_the_vehicles_gearbox():
+    vp = VehicleParams()
+    d = disturbance_profile(SHORT, np.random.default_rng(0))
+    gear = gear_sequence(d["v_kmh"], vp)
+    assert set(np.unique(gear)) == {1, 2, 3}
+    moving = d["v_kmh"] > 0
+    ratio = d["n_m_rpm"][moving] / wheel_speed_rpm(d["v_kmh"][moving] / 3.6, vp)
+    assert np.allclose(ratio, np.asarray(vp.gear_ratios())[gear[moving] - 1], rtol=1e-12)
+    # the shift speeds are the vehicle's: with a later 2->3 upshift the motor turns faster
+    # (2nd gear) on the way up through 50..70 km/h
+    late_vp = VehicleParams(v_up_23_kmh=70.0)
+    d_late = disturbance_profile(dataclasses.replace(SHORT, vehicle=late_vp),
+                                 np.random.default_rng(0))
+    late_gear = gear_sequence(d_late["v_kmh"], late_vp)
+    second = (late_gear == 2) & (gear == 3)
+    assert second.sum() > 10
+    assert np.allclose(d_late["n_m_rpm"][second],
+                       d["n_m_rpm"][second] * vp.i_gear_2 / vp.i_gear_3, rtol=1e-12)
 
 
 def test_thermostat_rule():

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from synthetic_disturbances import synthetic_frame
 from truckcool.control.base import Command, Measurement
 from truckcool.control.nmpc import NMPCConfig, NMPCController, SolveError
-from truckcool.control.nmpc.synthetic import synthetic_frame
 from truckcool.params import Params
 from truckcool.simulation import simulate
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from synthetic_disturbances import synthetic_frame
 from truckcool.control.nmpc import NMPCConfig, NMPCController
-from truckcool.control.nmpc.synthetic import synthetic_frame
 from truckcool.simulation import simulate
 
 

@@ -6,9 +6,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from synthetic_disturbances import synthetic_disturbances
 from truckcool.actuators import fan_power_w, pump_power_w
 from truckcool.control.nmpc import NMPCConfig, NMPCProblem
-from truckcool.control.nmpc.synthetic import synthetic_disturbances
 from truckcool.thermal import Plant
 
 

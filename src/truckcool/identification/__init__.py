@@ -3,11 +3,12 @@
 * :mod:`.dataformat`: the campaign file format (CSV/Parquet, units in the column names, a
   column mapping) and its checks; :func:`read_campaign`, :func:`write_campaign`.
 * :mod:`.bench`: the virtual test bench (the plant with known parameters, a 6 h roller
-  campaign with an R85-style full-load segment, noisy quantised sensors); :func:`run_bench`.
+  campaign with an R85-style full-load segment, the vehicle's gearbox for the motor speed,
+  noisy quantised sensors); :func:`run_bench`.
 * :mod:`.trajectory`: the record simulated on the shared CasADi model with exact forward
   sensitivities with respect to the estimated parameters.
-* :mod:`.estimation`: the Table 4 fit (SciPy ``least_squares``, trf), intervals,
-  identifiability; :func:`fit_parameters`.
+* :mod:`.estimation`: the Table 4 fit (SciPy ``least_squares``, trf); :func:`fit_parameters`.
+* :mod:`.uncertainty`: its intervals, correlation and identifiability verdicts.
 * :mod:`.validation`: free-run validation, RMSE/NRMSE/R^2, the Fig. 9-style plot.
 * :mod:`.pipeline`: identify on t <= 280 min, validate on the rest, write the results.
 """

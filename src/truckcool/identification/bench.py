@@ -34,7 +34,7 @@ fit does not see its own discretisation). Initial state: everything soaked at th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -42,6 +42,8 @@ from truckcool.actuators import oil_mass_flow_kg_s
 from truckcool.identification.dataformat import Campaign
 from truckcool.params import CircuitParams
 from truckcool.thermal import Plant
+from truckcool.vehicle.longitudinal import gear_sequence, motor_speed_rpm
+from truckcool.vehicle.params import VehicleParams
 
 
 @dataclass(frozen=True)
@@ -85,8 +87,9 @@ class BenchSettings:
         Ambient before and after the split, degC (paper: about 40 and 25).
     amb_fall_min_of_6h : float
         Duration of the ambient ramp after the split, min of the 6 h plan.
-    r_dyn_m, gear_ratios : float, tuple
-        Wheel radius and total ratios for the motor speed (SPEC 2, paper Table 2).
+    vehicle : VehicleParams
+        Wheel radius, gear ratios and shift speeds for the motor speed (SPEC 2, paper Table 2):
+        the vehicle's gearbox (:func:`truckcool.vehicle.longitudinal.motor_speed_rpm`).
     max_substep_s : float
         Integration substep of the "true" plant, s.
     """
@@ -96,8 +99,7 @@ class BenchSettings:
     t_amb_hot_c: float = 40.0
     t_amb_cool_c: float = 25.0
     amb_fall_min_of_6h: float = 30.0
-    r_dyn_m: float = 0.4923
-    gear_ratios: tuple[float, float, float] = (22.16, 7.41, 2.467)
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
     max_substep_s: float = 0.25
 
     @property
@@ -132,24 +134,6 @@ PHASES_6H: tuple[tuple[float, float, float, float], ...] = (
 )
 
 
-def motor_speed_rpm(v_kmh: np.ndarray, settings: BenchSettings) -> np.ndarray:
-    """Motor speed from roller speed with the SPEC 2 shift schedule (hysteresis)."""
-    i1, i2, i3 = settings.gear_ratios
-    gear, out = 1, np.empty_like(v_kmh)
-    for k, v in enumerate(v_kmh):
-        if gear == 1 and v > 20:
-            gear = 2
-        if gear == 2 and v > 50:
-            gear = 3
-        if gear == 3 and v < 45:
-            gear = 2
-        if gear == 2 and v < 15:
-            gear = 1
-        ratio = (i1, i2, i3)[gear - 1]
-        out[k] = v / 3.6 / settings.r_dyn_m * 60 / (2 * np.pi) * ratio
-    return out
-
-
 def _fluctuation(rng: np.random.Generator, n: int, tau_s: float, rel: float) -> np.ndarray:
     """Seeded first-order random process, mean 1, std about ``rel``."""
     a = np.exp(-1.0 / tau_s)
@@ -182,7 +166,9 @@ def disturbance_profile(settings: BenchSettings, rng: np.random.Generator) -> di
     v = _ramp(plan[:, 1], 0.5 * 3.6)  # 0.5 m/s^2
     q_m = _ramp(plan[:, 2], 500.0) * _fluctuation(rng, n, 30.0, 0.10)
     q_aux = _ramp(plan[:, 3], 300.0) * _fluctuation(rng, n, 60.0, 0.08)
-    n_m = motor_speed_rpm(v, settings)
+    # the vehicle's gearbox (shift state machine with hysteresis) on the roller speed
+    gear = gear_sequence(v, settings.vehicle)
+    n_m = motor_speed_rpm(v / 3.6, settings.vehicle, gear)
     split, fall = settings.split_s, settings.amb_fall_min_of_6h * 60 * scale
     t_amb = settings.t_amb_hot_c + (settings.t_amb_cool_c - settings.t_amb_hot_c) * np.clip(
         (t - split) / fall, 0.0, 1.0)

@@ -12,15 +12,8 @@ Initial state of the simulation: T_M, T_oil and T_cl1 (and T_aux, T_cl2 if the f
 when the record does not start at rest); without those sensors T_aux and T_cl2 equal the
 initial T_cl1 (the campaign starts from a soak; the paper's bench had neither sensor).
 
-Uncertainty: with the residual variance s^2 = 2 cost / (m - n), inflated by the residuals'
-integrated autocorrelation time tau (1 Hz residuals of a thermal model are far from white:
-sensor offsets and model error are slow), the covariance is tau s^2 (J^T J)^-1, J at the
-solution (computed through the SVD of J with its columns scaled to
-relative changes, no truncation: a flat direction shows as a huge interval, not as zero);
-95 % intervals are +- 1.96 standard deviations. Intervals and the identifiability verdict
-(:func:`identifiability`) use the effective noise level max(s sqrt(tau), SENSOR_SIGMA_REF_C),
-so they stay meaningful for noise-free data. A constant sensor offset still biases the
-estimates beyond these intervals (it is not noise that averages out).
+Uncertainty (intervals, identifiability, correlation) is :mod:`.uncertainty`'s, computed at the
+solution from the residuals and their Jacobian.
 """
 
 from __future__ import annotations
@@ -38,6 +31,7 @@ from truckcool.errors import InputError
 from truckcool.identification.dataformat import Campaign
 from truckcool.identification.parameters import TABLE4_PARAMETERS, EstimatedParameter
 from truckcool.identification.trajectory import TrajectoryModel
+from truckcool.identification.uncertainty import Z95, FitUncertainty, fit_uncertainty
 from truckcool.params import CircuitParams
 
 MEASURED_STATE_INDEX = (3, 0, 1)
@@ -45,15 +39,6 @@ MEASURED_STATE_INDEX = (3, 0, 1)
 SIGNALS = ("t_cl1", "t_m", "t_oil")
 OFFSET_NAMES = ("offset_t_cl1_k", "offset_t_m_k", "offset_t_oil_k")
 """Names of the optional sensor-offset unknowns (FitSettings.estimate_offsets)."""
-
-SENSOR_SIGMA_REF_C = 0.3
-"""Noise level (K) below which the identifiability verdict does not trust the residuals: the
-white noise of a good bench sensor (the virtual bench's, :class:`.bench.SensorNoise`)."""
-REL_CI_LIMIT = 0.10
-"""A parameter is identifiable if its 95 % interval half-width is below this share of it."""
-CORRELATION_LIMIT = 0.95
-"""|correlation| above which the reason names the partner (only a combination is fixed)."""
-
 
 @dataclass(frozen=True)
 class FitSettings:
@@ -218,29 +203,13 @@ def fit_parameters(campaign: Campaign, *, parameters: tuple[EstimatedParameter, 
                             gtol=settings.gtol, max_nfev=settings.max_nfev, x_scale=1.0)
     wall = time.perf_counter() - t0
     jac = evaluate(sol.x)["J"]
-    m, n = jac.shape
-    sigma = float(np.sqrt(2 * sol.cost / max(m - n, 1)))
-    tau = autocorrelation_time(evaluate(sol.x)["r"].reshape(-1, len(idx)))
-    sigma_eff = max(sigma * np.sqrt(tau), SENSOR_SIGMA_REF_C)
+    m = jac.shape[0]
     # Magnitude each unknown is judged against: its value; an offset, its bound.
     ref = np.concatenate([np.abs(sol.x[:n_p]), np.full(n_b, bound_b)])
-    cov_unit = unit_covariance(jac, ref)
-    std_theta = sigma_eff * np.sqrt(np.diag(cov_unit))
-    corr = correlation(cov_unit)
-    all_names = names + OFFSET_NAMES[:n_b]
-    verdicts = identifiability(cov_unit, ref, all_names, sigma_eff)
+    unc = fit_uncertainty(jac, evaluate(sol.x)["r"], float(sol.cost), ref,
+                          names + OFFSET_NAMES[:n_b], n_signals=len(idx))
     final = sol.x * np.concatenate([scale, np.ones(n_b)])
-    rows = [(p.name, p.unit, float(start_phys[i]), p.lower, p.upper)
-            for i, p in enumerate(parameters)]
-    rows += [(name, "K", 0.0, -bound_b, bound_b) for name in OFFSET_NAMES[:n_b]]
-    estimates = []
-    for i, (name, unit, initial, lo, hi) in enumerate(rows):
-        std = float(std_theta[i] * (scale[i] if i < n_p else 1.0))
-        ok, reason = verdicts[i]
-        estimates.append(ParameterEstimate(
-            name=name, unit=unit, initial=initial, final=float(final[i]), lower=lo, upper=hi,
-            std=std, ci95=(float(final[i] - 1.96 * std), float(final[i] + 1.96 * std)),
-            identifiable=ok, reason=reason))
+    estimates = _estimates(parameters, start_phys, final, scale, unc, n_b, bound_b)
     fitted = CircuitParams.from_vector(final[:n_p], base=base, names=names)
     offsets = np.zeros(len(idx))
     offsets[:n_b] = final[n_p:]
@@ -248,8 +217,28 @@ def fit_parameters(campaign: Campaign, *, parameters: tuple[EstimatedParameter, 
                      initial_cost=initial_cost, rms_c=float(np.sqrt(2 * sol.cost / m)),
                      n_residuals=m, nfev=int(sol.nfev), njev=int(sol.njev or 0),
                      status=int(sol.status), message=str(sol.message), wall_s=wall,
-                     correlation=corr, x0=x0_meas - d_x0_d_b @ final[n_p:], offsets_c=offsets,
-                     history=history)
+                     correlation=unc.correlation, x0=x0_meas - d_x0_d_b @ final[n_p:],
+                     offsets_c=offsets, history=history)
+
+
+def _estimates(parameters: tuple[EstimatedParameter, ...], start_phys: np.ndarray,
+               final: np.ndarray, scale: np.ndarray, unc: FitUncertainty, n_b: int,
+               bound_b: float) -> list[ParameterEstimate]:
+    """One :class:`ParameterEstimate` per unknown (the parameters, then the offsets), physical
+    units: ``final`` the solution, ``scale`` the parameters' normalisation."""
+    n_p = len(parameters)
+    rows = [(p.name, p.unit, float(start_phys[i]), p.lower, p.upper)
+            for i, p in enumerate(parameters)]
+    rows += [(name, "K", 0.0, -bound_b, bound_b) for name in OFFSET_NAMES[:n_b]]
+    estimates = []
+    for i, (name, unit, initial, lo, hi) in enumerate(rows):
+        std = float(unc.std[i] * (scale[i] if i < n_p else 1.0))
+        ok, reason = unc.verdicts[i]
+        estimates.append(ParameterEstimate(
+            name=name, unit=unit, initial=initial, final=float(final[i]), lower=lo, upper=hi,
+            std=std, ci95=(float(final[i] - Z95 * std), float(final[i] + Z95 * std)),
+            identifiable=ok, reason=reason))
+    return estimates
 
 
 def offset_map(campaign: Campaign) -> np.ndarray:
@@ -265,82 +254,3 @@ def offset_map(campaign: Campaign) -> np.ndarray:
     if campaign.t_cl2_c is None:
         d[4, 0] = 1.0
     return d
-
-
-def autocorrelation_time(residuals: np.ndarray) -> float:
-    """Integrated autocorrelation time (samples) of residual series, mean over the columns.
-
-    tau = 1 + 2 sum_k rho_k, summed until rho first falls below zero; white residuals give 1.
-    m correlated residuals carry about m / tau independent ones, so variances scale by tau.
-    """
-    taus = []
-    for r in np.atleast_2d(residuals.T):
-        r = r - r.mean()
-        n = r.size
-        spec = np.fft.rfft(r, 2 * n)
-        acf = np.fft.irfft(spec * np.conj(spec))[:n]
-        if acf[0] <= 0:
-            taus.append(1.0)
-            continue
-        rho = acf / acf[0]
-        stop = np.flatnonzero(rho < 0)
-        k = int(stop[0]) if stop.size else n
-        taus.append(float(min(1 + 2 * rho[1:k].sum(), n / 10)))
-    return max(1.0, float(np.mean(taus)))
-
-
-def unit_covariance(jac: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """(J^T J)^-1 for unit noise, through the SVD of J with columns scaled by |theta|.
-
-    ``theta``: the magnitudes of the unknowns (their values, or a scale for those near 0).
-    Zero singular values (a parameter without any influence) give infinite variances.
-    """
-    rel = np.where(np.abs(theta) > 0, np.abs(theta), 1.0)
-    if not np.all(np.isfinite(jac)):
-        return np.full((len(theta), len(theta)), np.inf)
-    _, s, vt = np.linalg.svd(jac * rel, full_matrices=False)
-    null = s <= 1e-14 * max(s.max(), 1e-300)
-    cov_rel = (vt[~null].T / s[~null] ** 2) @ vt[~null]
-    # A direction with no influence at all: every parameter taking part in it is unbounded.
-    in_null = np.any(np.abs(vt[null]) > 1e-12, axis=0) if null.any() else np.zeros(len(s), bool)
-    cov_rel[in_null, :] = np.inf
-    cov_rel[:, in_null] = np.inf
-    return cov_rel * np.outer(rel, rel)
-
-
-def correlation(cov: np.ndarray) -> np.ndarray:
-    """Correlation matrix of a covariance (NaN where a variance is not finite)."""
-    d = np.sqrt(np.diag(cov))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return cov / np.outer(d, d)
-
-
-def identifiability(cov_unit: np.ndarray, theta: np.ndarray, names: tuple[str, ...],
-                    sigma_c: float) -> list[tuple[bool, str]]:
-    """Per parameter: (identifiable, reason).
-
-    Identifiable means: with residual noise ``sigma_c`` (K), the 95 % interval half-width
-    1.96 sigma sqrt((J^T J)^-1_ii) is below ``REL_CI_LIMIT`` of the value. Otherwise the cost
-    is too flat in that parameter, usually because another one compensates for it: the
-    reason names the most correlated partner when |r| > ``CORRELATION_LIMIT``.
-    """
-    corr = correlation(cov_unit)
-    out = []
-    for i in range(len(names)):
-        half = 1.96 * sigma_c * np.sqrt(cov_unit[i, i])
-        rel = half / abs(theta[i]) if theta[i] != 0 else np.inf
-        if not np.isfinite(cov_unit[i, i]):
-            out.append((False, "flat cost: no influence on the measured temperatures"))
-            continue
-        partners = [(abs(corr[i, j]), names[j]) for j in range(len(names))
-                    if j != i and np.isfinite(corr[i, j])]
-        r_max, partner = max(partners) if partners else (0.0, "-")
-        text = (f"95 % CI +-{100 * rel:.3g} % at {sigma_c:.2g} K effective noise; "
-                f"max |r| {r_max:.3f} ({partner})")
-        if rel < REL_CI_LIMIT:
-            out.append((True, text))
-        elif r_max > CORRELATION_LIMIT:
-            out.append((False, f"correlated: {text}"))
-        else:
-            out.append((False, f"flat cost: {text}"))
-    return out

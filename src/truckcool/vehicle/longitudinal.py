@@ -100,6 +100,21 @@ def wheel_speed_rpm(v_m_s, vp: VehicleParams):
     return 60.0 * np.asarray(v_m_s, float) / (2.0 * np.pi * vp.r_dyn_m)
 
 
+def motor_speed_rpm(v_m_s, vp: VehicleParams, gear: np.ndarray | None = None) -> np.ndarray:
+    """Motor speed, rpm: wheel speed times the total ratio of the gear engaged (Eq. 11).
+
+    Parameters
+    ----------
+    v_m_s : array_like
+        Vehicle speed per second, m/s.
+    gear : array, optional
+        Gears (1..3); by default :func:`gear_sequence` of the speeds (the shift state machine).
+    """
+    v = np.asarray(v_m_s, float)
+    gear = gear_sequence(v * KMH, vp) if gear is None else np.asarray(gear)
+    return wheel_speed_rpm(v, vp) * np.asarray(vp.gear_ratios())[gear - 1]
+
+
 @dataclass(frozen=True)
 class MotorOperation:
     """Per-second operating point of one motor and the wheel-side split of a demand."""
@@ -131,7 +146,7 @@ def motor_operation(v_m_s, f_total_n, vp: VehicleParams, m_max_nm_of, m_min_nm_o
     f = np.asarray(f_total_n, float)
     gear = gear_sequence(v * KMH, vp) if gear is None else np.asarray(gear)
     i_tot = np.asarray(vp.gear_ratios())[gear - 1]
-    n_m = wheel_speed_rpm(v, vp) * i_tot
+    n_m = motor_speed_rpm(v, vp, gear)
     m_wheel = f * vp.r_dyn_m
     eta = vp.eta_drivetrain
     share = 1.0 / vp.n_motors

@@ -1,9 +1,11 @@
-"""Seeded synthetic disturbances, for exercising the NMPC quickly and independently.
+"""Test data: seeded synthetic disturbances, for exercising the NMPC quickly and independently.
 
 The vehicle model (:func:`truckcool.vehicle.build_disturbances`) is the project's real source of
-disturbances; this module gives the NMPC's tests short, varied, reproducible drives without the
-cycle files: stops, town and rural segments with a gearbox-like motor speed, traction-dependent
-motor losses and a slowly varying fuel-cell auxiliary heat, all at 1 Hz.
+disturbances; this helper of the test suite (imported by the tests as ``synthetic_disturbances``,
+pytest puts this folder on the path) gives the NMPC's tests short, varied, reproducible drives
+without the cycle files: stops, town and rural segments with the vehicle's own road forces and
+gearbox (:mod:`truckcool.vehicle.longitudinal`), traction-dependent motor losses and a slowly
+varying fuel-cell auxiliary heat, all at 1 Hz.
 """
 
 from __future__ import annotations
@@ -13,10 +15,8 @@ import pandas as pd
 
 from truckcool.actuators import oil_mass_flow_kg_s
 from truckcool.control.base import DISTURBANCE_NAMES
-
-# Vehicle figures of SPEC 2 used for a rough traction power (not the project's vehicle model).
-_MASS_KG, _R_DYN_M, _F_ROLL, _CW_A_M2, _RHO_AIR = 41000.0, 0.4923, 0.0059, 0.583 * 9.9441, 1.1839
-_RATIOS = (22.16, 7.41, 2.467)
+from truckcool.vehicle import VehicleParams
+from truckcool.vehicle.longitudinal import motor_speed_rpm, road_forces_n
 
 
 def synthetic_disturbances(duration_s: int, ambient_c: float, seed: int = 0,
@@ -52,10 +52,9 @@ def synthetic_disturbances(duration_s: int, ambient_c: float, seed: int = 0,
         v_ms[i] = v_ms[i - 1] + np.clip(dv, -1.0, 0.5)
     accel = np.gradient(v_ms)
     v_kmh = v_ms * 3.6
-    ratio = np.where(v_kmh < 20, _RATIOS[0], np.where(v_kmh < 50, _RATIOS[1], _RATIOS[2]))
-    n_motor_rpm = v_ms / _R_DYN_M * 60 / (2 * np.pi) * ratio
-    force_n = (_MASS_KG * 9.81 * (_F_ROLL + grade) + 0.5 * _RHO_AIR * _CW_A_M2 * v_ms**2
-               + _MASS_KG * accel)
+    vp = VehicleParams()
+    n_motor_rpm = motor_speed_rpm(v_ms, vp)
+    force_n = road_forces_n(v_ms, accel, 100.0 * grade, vp)["f_total_n"]
     p_motor_w = np.abs(force_n * v_ms) / 2  # two motors share the wheel power
     q_loss_m_w = np.where(v_ms > 0.1, 400.0 + 0.045 * p_motor_w, 0.0)
     t = np.arange(n)
