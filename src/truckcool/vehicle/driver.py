@@ -39,7 +39,12 @@ from truckcool.cycles.model import Cycle, DriveTrace
 from truckcool.cycles.selv import FILL_ROW, FILL_TO_S
 from truckcool.errors import InputError
 from truckcool.params import ParamsBase, quantity
-from truckcool.vehicle.longitudinal import GearState, max_tractive_force_n, resistance_n
+from truckcool.vehicle.longitudinal import (
+    GearState,
+    aero_drag_n,
+    max_tractive_force_n,
+    resistance_n,
+)
 from truckcool.vehicle.maps import load_torque_limits
 from truckcool.vehicle.params import VehicleParams
 
@@ -229,16 +234,18 @@ class _Limits:
 class _Traction:
     """The vehicle side of the driver model: the acceleration its drive allows in a gear."""
 
-    def __init__(self, vp: VehicleParams, torque_limits):
+    def __init__(self, vp: VehicleParams, torque_limits, grade_pct: np.ndarray):
         self.vp = vp
         self.m_max_nm = torque_limits.m_max_nm
+        # rolling and grade resistance of each row (they depend on the grade only)
+        f_roll, f_grade, _ = resistance_n(0.0, grade_pct, vp)
+        self.f_slope_n = np.broadcast_to(f_roll + f_grade, np.shape(grade_pct)).tolist()
 
-    def max_acceleration(self, v: float, gear: int, grade_pct: float) -> float:
-        """Largest acceleration (m/s2) at speed v (m/s) in a gear on a grade (%): the drive's
-        torque and power limit less the road's resistance."""
+    def max_acceleration(self, v: float, gear: int, row: int) -> float:
+        """Largest acceleration (m/s2) at speed v (m/s) in a gear on the grade of a row: the
+        drive's torque and power limit less the road's resistance."""
         f_max = max_tractive_force_n(v, gear, self.vp, self.m_max_nm)
-        f_roll, f_grade, f_aero = resistance_n(v, grade_pct, self.vp)
-        return float((f_max - (f_roll + f_grade + f_aero)) / self.vp.m_inertial_kg)
+        return (f_max - (self.f_slope_n[row] + aero_drag_n(v, self.vp))) / self.vp.m_inertial_kg
 
 
 def _towards_target(v: float, target: float, a_drive: float, lim: _Limits) -> float:
@@ -326,7 +333,8 @@ STALL_LIMIT_S = 600
 def _drive_distance(cycle: Cycle, vp, dp: DriverParams, torque_limits) -> DriveTrace:
     """Drive a distance-based cycle second by second (see the module docstring)."""
     brake = _Braking(dp, BRAKE_PLANNING_MARGIN)
-    route, lim, traction = _Route(cycle, brake), _Limits(dp), _Traction(vp, torque_limits)
+    route, lim = _Route(cycle, brake), _Limits(dp)
+    traction = _Traction(vp, torque_limits, cycle.grade_pct)
     gears = GearState(vp)
     rec = _Recorder(gears)
     s, v = route.s[0], 0.0
@@ -337,7 +345,7 @@ def _drive_distance(cycle: Cycle, vp, dp: DriverParams, torque_limits) -> DriveT
         k = max(j - 1, 0)
         gear = gears.update(v * 3.6)
         a = _towards_target(v, route.seg[k],
-                            traction.max_acceleration(v, gear, route.grade[k]), lim)
+                            traction.max_acceleration(v, gear, k), lim)
         a = _meet_braking_curve(route, brake, lim, s, v, j, a)
         v_new, s_new = v + a, s + v + 0.5 * a
         rec.second(s, v, a)

@@ -25,6 +25,11 @@ from truckcool.vehicle.params import VehicleParams
 KMH = 3.6
 
 
+def aero_drag_n(v_m_s, vp: VehicleParams):
+    """Aerodynamic drag (N) at speed v (m/s), Eq. 8; a float or an array."""
+    return 0.5 * vp.c_w * vp.a_front_m2 * vp.rho_air_kg_m3 * v_m_s**2
+
+
 def resistance_n(v_m_s, grade_pct, vp: VehicleParams) -> tuple:
     """Rolling, grade and aerodynamic resistance (N) of a rolling vehicle (Eqs. 6-8).
 
@@ -40,7 +45,7 @@ def resistance_n(v_m_s, grade_pct, vp: VehicleParams) -> tuple:
     alpha = np.arctan(np.asarray(grade_pct, dtype=float) / 100.0)
     f_roll = vp.f_roll * vp.m_total_kg * vp.g_m_s2 * np.cos(alpha)
     f_grade = vp.m_total_kg * vp.g_m_s2 * np.sin(alpha)
-    f_aero = 0.5 * vp.c_w * vp.a_front_m2 * vp.rho_air_kg_m3 * np.asarray(v_m_s, dtype=float)**2
+    f_aero = aero_drag_n(np.asarray(v_m_s, dtype=float), vp)
     return f_roll, f_grade, f_aero
 
 
