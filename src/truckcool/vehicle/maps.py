@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+# the strict table reader is the cycles package's (the layer below the vehicle: a legal import)
 from truckcool.cycles.table import Table, first_bad, pick_column, read_table
 from truckcool.errors import InputError
 
