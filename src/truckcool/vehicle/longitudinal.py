@@ -25,6 +25,30 @@ from truckcool.vehicle.params import VehicleParams
 KMH = 3.6
 
 
+def aero_drag_n(v_m_s, vp: VehicleParams):
+    """Aerodynamic drag (N) at speed v (m/s), Eq. 8; a float or an array."""
+    return 0.5 * vp.c_w * vp.a_front_m2 * vp.rho_air_kg_m3 * v_m_s**2
+
+
+def resistance_n(v_m_s, grade_pct, vp: VehicleParams) -> tuple:
+    """Rolling, grade and aerodynamic resistance (N) of a rolling vehicle (Eqs. 6-8).
+
+    The one definition of the driving resistances: the backward model (:func:`road_forces_n`)
+    and the driver model (:mod:`.driver`, what the drive has left to accelerate with) use it.
+    Floats or arrays (speed m/s, grade %).
+
+    Returns
+    -------
+    tuple
+        ``(f_roll_n, f_grade_n, f_aero_n)``.
+    """
+    alpha = np.arctan(np.asarray(grade_pct, dtype=float) / 100.0)
+    f_roll = vp.f_roll * vp.m_total_kg * vp.g_m_s2 * np.cos(alpha)
+    f_grade = vp.m_total_kg * vp.g_m_s2 * np.sin(alpha)
+    f_aero = aero_drag_n(np.asarray(v_m_s, dtype=float), vp)
+    return f_roll, f_grade, f_aero
+
+
 def road_forces_n(v_m_s, a_m_s2, grade_pct, vp: VehicleParams) -> dict[str, np.ndarray]:
     """Driving-resistance components (N) of Eqs. 6-10, vectorised.
 
@@ -33,11 +57,10 @@ def road_forces_n(v_m_s, a_m_s2, grade_pct, vp: VehicleParams) -> dict[str, np.n
     """
     v = np.asarray(v_m_s, dtype=float)
     a = np.asarray(a_m_s2, dtype=float)
-    alpha = np.arctan(np.asarray(grade_pct, dtype=float) / 100.0)
+    f_roll, f_grade, f_aero = resistance_n(v, grade_pct, vp)
     moving = (v > 0) | (a != 0)
-    f_roll = np.where(moving, vp.f_roll * vp.m_total_kg * vp.g_m_s2 * np.cos(alpha), 0.0)
-    f_grade = np.where(moving, vp.m_total_kg * vp.g_m_s2 * np.sin(alpha), 0.0)
-    f_aero = 0.5 * vp.c_w * vp.a_front_m2 * vp.rho_air_kg_m3 * v**2
+    f_roll = np.where(moving, f_roll, 0.0)
+    f_grade = np.where(moving, f_grade, 0.0)
     f_acc = vp.m_inertial_kg * a
     return {"f_roll_n": f_roll, "f_grade_n": f_grade, "f_aero_n": f_aero, "f_acc_n": f_acc,
             "f_total_n": f_roll + f_grade + f_aero + f_acc}
@@ -82,6 +105,21 @@ def wheel_speed_rpm(v_m_s, vp: VehicleParams):
     return 60.0 * np.asarray(v_m_s, float) / (2.0 * np.pi * vp.r_dyn_m)
 
 
+def motor_speed_rpm(v_m_s, vp: VehicleParams, gear: np.ndarray | None = None) -> np.ndarray:
+    """Motor speed, rpm: wheel speed times the total ratio of the gear engaged (Eq. 11).
+
+    Parameters
+    ----------
+    v_m_s : array_like
+        Vehicle speed per second, m/s.
+    gear : array, optional
+        Gears (1..3); by default :func:`gear_sequence` of the speeds (the shift state machine).
+    """
+    v = np.asarray(v_m_s, float)
+    gear = gear_sequence(v * KMH, vp) if gear is None else np.asarray(gear)
+    return wheel_speed_rpm(v, vp) * np.asarray(vp.gear_ratios())[gear - 1]
+
+
 @dataclass(frozen=True)
 class MotorOperation:
     """Per-second operating point of one motor and the wheel-side split of a demand."""
@@ -113,7 +151,7 @@ def motor_operation(v_m_s, f_total_n, vp: VehicleParams, m_max_nm_of, m_min_nm_o
     f = np.asarray(f_total_n, float)
     gear = gear_sequence(v * KMH, vp) if gear is None else np.asarray(gear)
     i_tot = np.asarray(vp.gear_ratios())[gear - 1]
-    n_m = wheel_speed_rpm(v, vp) * i_tot
+    n_m = motor_speed_rpm(v, vp, gear)
     m_wheel = f * vp.r_dyn_m
     eta = vp.eta_drivetrain
     share = 1.0 / vp.n_motors
