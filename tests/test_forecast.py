@@ -180,7 +180,7 @@ def test_forecast_through_the_command_line(tmp_path, capsys):
     assert main(["simulate", "--controller", "pi", "--duration", "60", "--forecast", "bogus",
                  "--out", str(tmp_path / "x")]) == 2
     assert not (tmp_path / "x").exists()
-    assert "choose perfect, hold, noisy or a forecast file" in capsys.readouterr().err
+    assert "choose perfect, hold, route, noisy or a" in capsys.readouterr().err
     assert main(["simulate", "--controller", "pi", "--duration", "60", "--forecast", "noisy",
                  "--forecast-error", "5", "--out", str(tmp_path / "y")]) == 2
     assert "forecast.error = 5.0" in capsys.readouterr().err
@@ -188,3 +188,58 @@ def test_forecast_through_the_command_line(tmp_path, capsys):
                  "--json", "--out", str(tmp_path / "z")]) == 0
     summary = json.loads((tmp_path / "z" / "summary.json").read_text())
     assert summary["forecast"] == "none"  # PI has no preview: nothing to forecast
+
+
+@pytest.fixture(scope="module")
+def selv_35():
+    from truckcool.vehicle import build_disturbances
+
+    return build_disturbances("selv-like", 35.0)
+
+
+def _route(df, speed_error, ambient_error_k, seed=0):
+    from truckcool.forecast.route import RouteForecast
+
+    fc = RouteForecast(speed_error, ambient_error_k)
+    fc.reset(_truth_padded(df), np.random.default_rng(seed), {"disturbances": df})
+    return fc
+
+
+def test_route_without_errors_is_the_true_future(selv_35):
+    fc = _route(selv_35, 0.0, 0.0)
+    truth = _truth_padded(selv_35)
+    for k in (0, 1000, 7777, 20000):
+        # the same drivetrain -> loss map -> EMS chain from the current gear and SoC
+        assert np.allclose(fc.preview(k, H), truth[k:k + H], rtol=1e-12, atol=1e-9)
+
+
+def test_route_speed_error_grows_with_lead_as_specified(selv_35):
+    fc = _route(selv_35, 0.1, 0.0)
+    fc._v_m_s = np.full_like(fc._v_m_s, 20.0)  # a constant nominal speed isolates the warp
+    paths = np.array([fc.speed_path(5000, H)[0] for _ in range(3000)])
+    rel = paths / 20.0 - 1.0
+    assert np.all(rel[:, 0] == 0.0)
+    assert rel[:, 119].std() == pytest.approx(0.1 * np.sqrt(
+        (1 - fc.phi ** 238) / (1 - fc.phi ** 240)), rel=0.08)
+    assert rel[:, 30].std() < rel[:, 119].std()
+
+
+def test_route_errors_reach_the_loads_through_the_vehicle(selv_35):
+    truth = _truth_padded(selv_35)
+    fc = _route(selv_35, 0.2, 0.5, seed=3)
+    k = 5000
+    p = fc.preview(k, H)
+    assert np.array_equal(p[0], truth[k])  # now is measured
+    # speed, motor loss and oil flow all move with the forecast speed; ambient from weather
+    for name in ("v_kmh", "q_loss_m_w", "mdot_oil_kg_s", "t_amb_c"):
+        j = DISTURBANCE_NAMES.index(name)
+        assert not np.allclose(p[1:, j], truth[k + 1:k + H, j])
+    # the oil flow is the pump's at the motor speed of the forecast speed (Eq. 23 via gears)
+    assert np.all(p[:, DISTURBANCE_NAMES.index("mdot_oil_kg_s")] >= 0)
+
+
+def test_route_needs_the_drive_behind_the_disturbances():
+    from truckcool.forecast.route import RouteForecast
+
+    with pytest.raises(InputError, match="gear, soc are missing"):
+        simulate(Recorder(), _disturbances(300), forecast=RouteForecast())

@@ -73,12 +73,13 @@ def _forecast_table(kind: str | None, error: float | None) -> dict | None:
         if kind in FORECAST_KINDS and kind != "file":
             table["kind"] = kind
         elif kind == "file" or not Path(kind).suffix:
-            raise click.BadParameter(f"'{kind}': choose perfect, hold, noisy or a forecast file",
+            raise click.BadParameter(f"'{kind}': choose perfect, hold, route, noisy or a "
+                                     "forecast file",
                                      param_hint="--forecast")
         else:
             table.update(kind="file", file=kind)
     if error is not None:
-        table["error"] = error
+        table["speed_error" if table.get("kind") == "route" else "error"] = error
     return table or None
 
 
@@ -110,14 +111,15 @@ def _forecast_table(kind: str | None, error: float | None) -> dict | None:
               help="White noise standard deviation of the estimator's sensors, K [default 0.3].")
 @click.option("--seed", type=int, default=0, show_default=True,
               help="Seed of the sensor noise and of the forecast errors.")
-@click.option("--forecast", "forecast_kind", metavar="perfect|hold|noisy|FILE",
+@click.option("--forecast", "forecast_kind", metavar="perfect|hold|route|noisy|FILE",
               help="What the NMPC is told about the next 120 s: perfect (the paper's), hold "
-                   "(current values held), noisy (errors growing with lead time) or a forecast "
+                   "(current values held), route (route known, traffic not: loads from the "
+                   "vehicle model), noisy (errors growing with lead time) or a forecast "
                    "file (CSV/Parquet: t_s, lead_s and the disturbance columns) [default: the "
                    "config's [forecast], else perfect].")
 @click.option("--forecast-error", type=float,
               help="noisy: 1-sigma relative error at 120 s ahead (0.3 = 30 %; ambient 10 K x "
-                   "this) [default 0.3].")
+                   "this) [default 0.3]; route: the speed error [default 0.1].")
 def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, as_json,
              estimator, sensor_noise_k, seed, forecast_kind, forecast_error):
     """Run one controller over one cycle at one ambient temperature."""

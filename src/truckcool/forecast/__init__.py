@@ -7,6 +7,8 @@ row 0 = now; columns: ``DISTURBANCE_NAMES``). Controllers never know which forec
 * ``perfect`` (:class:`PerfectForecast`): the true future, the paper's MiL assumption;
 * ``hold`` (:class:`HoldForecast`): the current disturbances held over the horizon (what a
   controller has without any preview);
+* ``route`` (:class:`~truckcool.forecast.route.RouteForecast`): the route known, the traffic
+  not; the loads predicted by the vehicle's own drivetrain -> loss-map -> EMS chain;
 * ``noisy`` (:class:`NoisyForecast`): the true future with seeded, lead-time-growing AR(1)
   errors per channel;
 * a file of forecasts per sample (:class:`FileForecast`), or any subclass of ``Forecast``.

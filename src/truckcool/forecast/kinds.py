@@ -7,6 +7,8 @@ Assumptions of each (also in the README and the class docstrings):
   forecasts existed.
 * ``hold``: it knows only the current disturbances and assumes they stay (a persistence
   forecast; what a controller without any preview has).
+* ``route``: the route is known (target speeds, grades, stops), the traffic is not: see
+  :mod:`truckcool.forecast.route`; loads predicted by the vehicle's own chain.
 * ``noisy``: it gets the true future with a relative error per channel (ambient: an absolute
   error in K) that starts at 0 for the current second and grows with lead time as an AR(1)
   process, independently per channel and per forecast. ``error`` is the 1-sigma relative error
@@ -33,7 +35,7 @@ from truckcool.errors import InputError
 from truckcool.forecast.base import N_D, Forecast
 from truckcool.params import ParamsBase, quantity
 
-FORECAST_KINDS: tuple[str, ...] = ("perfect", "hold", "noisy", "file")
+FORECAST_KINDS: tuple[str, ...] = ("perfect", "hold", "route", "noisy", "file")
 SOURCE = "truckcool forecast model (not in the paper)"
 _AMBIENT = DISTURBANCE_NAMES.index("t_amb_c")
 
@@ -41,14 +43,17 @@ _AMBIENT = DISTURBANCE_NAMES.index("t_amb_c")
 class ForecastSettings(ParamsBase):
     """``[forecast]`` table: which forecast feeds a predictive controller, and its errors."""
 
-    kind: Literal["perfect", "hold", "noisy", "file"] = Field(
-        "perfect", description="perfect | hold | noisy | file (see truckcool.forecast).",
+    kind: Literal["perfect", "hold", "route", "noisy", "file"] = Field(
+        "perfect", description="perfect | hold | route | noisy | file (see truckcool.forecast).",
         json_schema_extra={"unit": "-", "source": SOURCE})
     error: float = quantity(0.3, "-", SOURCE, "noisy: 1-sigma relative error of the heat "
                             "loads, speed and oil flow at reference_lead_s ahead.", ge=0, le=2)
+    speed_error: float = quantity(0.1, "-", SOURCE, "route: 1-sigma relative speed error "
+                                  "(traffic) at reference_lead_s ahead.", ge=0, le=1)
     ambient_error_k: float | None = Field(
-        None, ge=0, le=30, description="noisy: 1-sigma ambient error at reference_lead_s, K "
-        "(default 10 K x error: 3 K at 30 %).", json_schema_extra={"unit": "K", "source": SOURCE})
+        None, ge=0, le=30, description="noisy and route: 1-sigma ambient error at "
+        "reference_lead_s, K (default: noisy 10 K x error, 3 K at 30 %; route 0.5 K, a weather "
+        "forecast).", json_schema_extra={"unit": "K", "source": SOURCE})
     reference_lead_s: float = quantity(120.0, "s", SOURCE, "noisy: lead time at which the "
                                        "error has its stated size.", gt=0)
     correlation_s: float = quantity(300.0, "s", SOURCE, "noisy: AR(1) correlation time of the "
@@ -199,13 +204,23 @@ def _groups(values: np.ndarray):
         yield values[a, 0], values[a:b]
 
 
-def make_forecast(settings: ForecastSettings | None = None) -> Forecast:
-    """The forecast that ``settings`` (a ``[forecast]`` table) names."""
+def make_forecast(settings: ForecastSettings | None = None, *, vehicle_params=None) -> Forecast:
+    """The forecast that ``settings`` (a ``[forecast]`` table) names.
+
+    ``vehicle_params`` (the run's ``[vehicle]``) is the vehicle the route forecast predicts
+    the loads of.
+    """
     s = settings or ForecastSettings()
     if s.kind == "perfect":
         return PerfectForecast()
     if s.kind == "hold":
         return HoldForecast()
+    if s.kind == "route":
+        from truckcool.forecast.route import RouteForecast
+
+        amb = 0.5 if s.ambient_error_k is None else s.ambient_error_k
+        return RouteForecast(s.speed_error, amb, reference_lead_s=s.reference_lead_s,
+                             correlation_s=s.correlation_s, vehicle_params=vehicle_params)
     if s.kind == "noisy":
         return NoisyForecast(s)
     return FileForecast(s.file)

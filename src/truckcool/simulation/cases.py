@@ -132,7 +132,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
     t_dist = time.perf_counter() - t0
     result = simulate(ctrl, dist, params=config.params, x0=config.simulation.initial_state_c,
                       progress=progress, estimator=est, seed=seed,
-                      forecast=make_forecast(config.forecast))
+                      forecast=make_forecast(config.forecast, vehicle_params=config.vehicle))
     result.wall_s = time.perf_counter() - t0
     result.timing_s["disturbances_s"] = t_dist
     n = config.nmpc

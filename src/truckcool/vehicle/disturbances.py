@@ -17,7 +17,7 @@ from truckcool.actuators import oil_mass_flow_kg_s
 from truckcool.cycles import Cycle, load_cycle
 from truckcool.vehicle.driver import drive
 from truckcool.vehicle.ems import run_ems
-from truckcool.vehicle.longitudinal import motor_operation, road_forces_n
+from truckcool.vehicle.longitudinal import gear_sequence, motor_operation, road_forces_n
 from truckcool.vehicle.maps import (
     FcAuxHeat,
     LossMap,
@@ -84,31 +84,65 @@ def build_disturbances(cycle: str | Cycle, ambient_c: float, *, cycles_dir=None,
     comp = components or ComponentData.load()
     cyc = cycle if isinstance(cycle, Cycle) else load_cycle(cycle, cycles_dir)
     trace = drive(cyc, vp, torque_limits=comp.torque_limits)
-    v = trace.v_m_s
-    forces = road_forces_n(v, trace.a_m_s2, trace.grade_pct, vp)
-    op = motor_operation(v, forces["f_total_n"], vp, comp.torque_limits.m_max_nm,
-                         comp.torque_limits.m_min_nm)
-    q_m = comp.motor_loss(op.n_m_rpm, op.m_m_nm)
-    q_inv = comp.inverter_loss(op.n_m_rpm, op.m_m_nm)
-    p_mech = op.m_m_nm * op.n_m_rpm * np.pi / 30.0
-    p_dc_drives = vp.n_motors * (p_mech + q_m + q_inv)
-    soc, p_fc, soc_end = run_ems(p_dc_drives + vp.p_aux_el_w, vp)
-    q_fc = vp.n_fc * comp.fc_aux_heat(p_fc / vp.n_fc)
+    loads = drivetrain_loads(trace.v_m_s, trace.a_m_s2, trace.grade_pct, vp, comp)
+    op, forces = loads.pop("operation"), loads.pop("forces")
     df = pd.DataFrame({
         "t_s": trace.t_s, "s_m": trace.s_m, "v_kmh": trace.v_kmh, "a_m_s2": trace.a_m_s2,
-        "grade_pct": trace.grade_pct, "gear": op.gear.astype(int), "n_m_rpm": op.n_m_rpm,
-        "m_m_nm": op.m_m_nm, "p_brake_mech_w": op.p_brake_mech_w, "p_fc_w": p_fc, "soc": soc,
-        "q_loss_m_w": q_m, "q_loss_inv_w": vp.n_motors * q_inv, "q_loss_fc_aux_w": q_fc,
-        "q_loss_aux_w": vp.n_motors * q_inv + q_fc,
-        "mdot_oil_kg_s": np.asarray(oil_mass_flow_kg_s(op.n_m_rpm), float),
+        "grade_pct": trace.grade_pct, **{k: loads[k] for k in COLUMNS if k in loads},
         "t_amb_c": np.full(len(trace), float(ambient_c)),
-    })
+    })[list(COLUMNS)]
+    soc_end, p_mech = loads["soc_end"], loads["p_mech_w"]
     df.attrs["cycle"] = cyc.name
     df.attrs["distance_km"] = trace.distance_km
     df.attrs["ambient_c"] = float(ambient_c)
     df.attrs["soc_end"] = soc_end
     df.attrs["energy_kwh"] = energy_balance_kwh(df, forces, op, p_mech, vp, soc_end)
     return df
+
+
+def drivetrain_loads(v_m_s, a_m_s2, grade_pct, vp: VehicleParams, comp: ComponentData, *,
+                     gear0: int = 1, soc0: float | None = None) -> dict:
+    """The heat loads of a drive: backward longitudinal model -> loss maps -> EMS and battery.
+
+    The one chain behind :func:`build_disturbances` and the route forecast
+    (:mod:`truckcool.forecast.route`), which runs it on a forecast speed from mid-cycle.
+
+    Parameters
+    ----------
+    v_m_s, a_m_s2, grade_pct : array_like, shape (N,)
+        Speed, acceleration over each second and road grade at 1 Hz.
+    vp : VehicleParams
+    comp : ComponentData
+    gear0 : int
+        Gear engaged before the first sample (the shift logic has hysteresis).
+    soc0 : float, optional
+        Battery SoC at the first sample (default ``vp.soc_initial``).
+
+    Returns
+    -------
+    dict
+        Arrays ``gear``, ``n_m_rpm``, ``m_m_nm``, ``p_brake_mech_w``, ``p_fc_w``, ``soc``,
+        ``q_loss_m_w`` (per motor), ``q_loss_inv_w`` (both), ``q_loss_fc_aux_w``,
+        ``q_loss_aux_w``, ``mdot_oil_kg_s``, ``p_mech_w`` (per motor); ``soc_end``; and the
+        ``operation`` and ``forces`` they came from.
+    """
+    v = np.asarray(v_m_s, float)
+    forces = road_forces_n(v, np.asarray(a_m_s2, float), np.asarray(grade_pct, float), vp)
+    gear = gear_sequence(v * 3.6, vp, gear0)
+    op = motor_operation(v, forces["f_total_n"], vp, comp.torque_limits.m_max_nm,
+                         comp.torque_limits.m_min_nm, gear=gear)
+    q_m = comp.motor_loss(op.n_m_rpm, op.m_m_nm)
+    q_inv = comp.inverter_loss(op.n_m_rpm, op.m_m_nm)
+    p_mech = op.m_m_nm * op.n_m_rpm * np.pi / 30.0
+    p_dc_drives = vp.n_motors * (p_mech + q_m + q_inv)
+    soc, p_fc, soc_end = run_ems(p_dc_drives + vp.p_aux_el_w, vp, soc0=soc0)
+    q_fc = vp.n_fc * comp.fc_aux_heat(p_fc / vp.n_fc)
+    return {"gear": op.gear.astype(int), "n_m_rpm": op.n_m_rpm, "m_m_nm": op.m_m_nm,
+            "p_brake_mech_w": op.p_brake_mech_w, "p_fc_w": p_fc, "soc": soc,
+            "q_loss_m_w": q_m, "q_loss_inv_w": vp.n_motors * q_inv, "q_loss_fc_aux_w": q_fc,
+            "q_loss_aux_w": vp.n_motors * q_inv + q_fc,
+            "mdot_oil_kg_s": np.asarray(oil_mass_flow_kg_s(op.n_m_rpm), float),
+            "p_mech_w": p_mech, "soc_end": soc_end, "operation": op, "forces": forces}
 
 
 def energy_balance_kwh(df: pd.DataFrame, forces: dict, op, p_mech_w: np.ndarray,

@@ -32,8 +32,8 @@ def fc_power_per_unit_w(soc, vp: VehicleParams):
     return vp.p_fc_max_w * frac
 
 
-def run_ems(p_dc_demand_w: np.ndarray, vp: VehicleParams, dt_s: float = 1.0
-            ) -> tuple[np.ndarray, np.ndarray, float]:
+def run_ems(p_dc_demand_w: np.ndarray, vp: VehicleParams, dt_s: float = 1.0,
+            soc0: float | None = None) -> tuple[np.ndarray, np.ndarray, float]:
     """Integrate the EMS and the battery over a demand series.
 
     Parameters
@@ -43,6 +43,8 @@ def run_ems(p_dc_demand_w: np.ndarray, vp: VehicleParams, dt_s: float = 1.0
         sample (negative while recuperating).
     vp : VehicleParams
         EMS thresholds, battery size, number of fuel cells, initial SoC.
+    soc0 : float, optional
+        SoC at the first sample instead of ``vp.soc_initial`` (a forecast from mid-cycle).
 
     Returns
     -------
@@ -59,7 +61,7 @@ def run_ems(p_dc_demand_w: np.ndarray, vp: VehicleParams, dt_s: float = 1.0
     p_fc = np.empty(n)
     span = vp.soc_fc_zero - vp.soc_fc_full
     k = dt_s / vp.battery_usable_j
-    s = vp.soc_initial
+    s = vp.soc_initial if soc0 is None else float(soc0)
     for i in range(n):  # sequential: the rule feeds back on the SoC it changes
         frac = min(max((vp.soc_fc_zero - s) / span, 0.0), 1.0)
         pf = vp.n_fc * vp.p_fc_max_w * frac

@@ -93,9 +93,9 @@ class GearState:
         return g
 
 
-def gear_sequence(v_kmh: np.ndarray, vp: VehicleParams) -> np.ndarray:
-    """Gear (1..3) engaged at every sample of a speed series (km/h), starting in 1st."""
-    state = GearState(vp)
+def gear_sequence(v_kmh: np.ndarray, vp: VehicleParams, gear0: int = 1) -> np.ndarray:
+    """Gear (1..3) engaged at every sample of a speed series (km/h), starting in ``gear0``."""
+    state = GearState(vp, gear0)
     return np.fromiter((state.update(v) for v in np.asarray(v_kmh, float).tolist()),
                        dtype=np.int8, count=len(v_kmh))
 
