@@ -48,19 +48,14 @@ def identify(data, synthetic, seed, hours, noise_free, maps, map_file, split_min
     """Identify the MT-circuit parameters from bench data and validate on held-out data."""
     from truckcool.fileio import json_text
     from truckcool.identification import (
-        BenchSettings,
-        SensorNoise,
         identify_and_validate,
         load_mapping,
         parse_mapping,
         read_campaign,
-        run_bench,
-        write_campaign,
         write_outputs,
     )
     from truckcool.identification.estimation import FitSettings
-    from truckcool.identification.pipeline import split_index
-    from truckcool.params import CircuitParams
+    from truckcool.identification.pipeline import identify_synthetic, split_index
 
     if bool(data) == bool(synthetic):
         raise InputError("give exactly one of --data FILE or --synthetic")
@@ -69,19 +64,7 @@ def identify(data, synthetic, seed, hours, noise_free, maps, map_file, split_min
     if not hours > 0:
         raise InputError(f"--hours must be > 0, got {hours}")
     console = Console(stderr=True)
-    if synthetic:
-        settings = BenchSettings(duration_h=hours)
-        noise = SensorNoise.none() if noise_free else SensorNoise()
-        with console.status("running the virtual test bench"):
-            campaign = run_bench(settings=settings, noise=noise, seed=seed)
-        path = write_campaign(campaign, out_dir / "campaign.csv", comment=(
-            f"truckcool virtual test bench, seed {seed}, {hours:g} h, sensors {noise}\n"
-            "true parameters: CircuitParams() defaults (paper Appendix A)"))
-        campaign = read_campaign(path)  # fit exactly what a user would read back
-        split = split_min if split_min is not None else settings.split_s / 60.0
-        note = f"virtual test bench, seed {seed}, truth = Appendix A"
-        truth = CircuitParams()
-    else:
+    if not synthetic:
         mapping = {}
         if map_file:
             mapping.update(load_mapping(map_file))
@@ -89,19 +72,23 @@ def identify(data, synthetic, seed, hours, noise_free, maps, map_file, split_min
             mapping.update(parse_mapping(list(maps)))
         campaign = read_campaign(data, mapping)
         split = 280.0 if split_min is None else split_min
-        note = ""
-        truth = None
-
-    split_index(campaign, split)  # refuse a bad split before any work starts
+        split_index(campaign, split)  # refuse a bad split before any work starts
     fit_settings = FitSettings(estimate_offsets=estimate_offsets)
     with Progress(TextColumn("[bold]fit[/] eval"), BarColumn(), MofNCompleteColumn(),
                   TextColumn("best cost {task.fields[cost]:.4g} K^2"), TimeElapsedColumn(),
                   console=console, transient=as_json) as bar:
         task = bar.add_task("fit", total=fit_settings.max_nfev + 2, cost=float("nan"))
-        report = identify_and_validate(
-            campaign, split_min=split, settings=fit_settings, source_note=note, truth=truth,
-            progress=lambda k, cost: bar.update(
-                task, completed=k, cost=min(cost, bar.tasks[0].fields["cost"]) if k > 1 else cost))
+        def progress(k, cost):
+            bar.update(task, completed=k,
+                       cost=min(cost, bar.tasks[0].fields["cost"]) if k > 1 else cost)
+
+        if synthetic:
+            report = identify_synthetic(out_dir, seed=seed, hours=hours, noise_free=noise_free,
+                                        split_min=split_min, settings=fit_settings,
+                                        progress=progress)
+        else:
+            report = identify_and_validate(campaign, split_min=split, settings=fit_settings,
+                                           progress=progress)
         bar.update(task, total=bar.tasks[0].completed)
     files = write_outputs(report, out_dir)
 

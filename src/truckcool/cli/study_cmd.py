@@ -136,7 +136,7 @@ def compare(cycles, ambients, controllers, **opts):
 
 @click.group()
 def study() -> None:
-    """NMPC design studies of the paper (Tables 6 and 7) and report rebuilding."""
+    """NMPC design studies of the paper (Tables 6 and 7), robustness, and report rebuilding."""
 
 
 _cycle_option = click.option("--cycle", default=STUDY_CYCLE, show_default=True,
@@ -173,6 +173,38 @@ def weights(cycle, ambient_c, baselines, **opts):
     """Table 7: the seven (K1, K2) pairs; mean/max T_cl1, E_CS, e_CS, 60 degC violations."""
     _run("weights", weight_scenarios(cycle, ambient_c, duration_s=opts["duration_s"],
                                      baselines=baselines), opts)
+
+
+@study.command(short_help="NMPC saving under imperfect forecasts, models and sensors.")
+@click.option("--cycles", multiple=True, metavar="NAMES",
+              help=f"Cycles, comma-separated [default: {','.join(PAPER_CYCLES)}].")
+@click.option("--ambient", "ambient_c", type=float, default=35.0, show_default=True,
+              help="Ambient temperature, degC.")
+@click.option("--identify-seed", type=int, default=0, show_default=True,
+              help="Seed of the virtual bench whose fitted model is one of the conditions.")
+@_execution_options
+def robustness(cycles, ambient_c, identify_seed, **opts):
+    """NMPC vs the paper's PI, the model-tuned PI and RB under forecast errors (noisy 10/30 %,
+    route, hold), controller-model errors (the identified model; +-20 % on R_M,oil, R_aux,cl,
+    alpha_M,air, the radiator Nusselt coefficients) and the EKF.
+
+    Writes DIR/tables.md (saving vs each baseline, T_cl1 max, seconds above 48 degC per
+    condition), DIR/figures/robustness.png and DIR/results.csv; the identified model is fitted
+    once into DIR/identified/.
+    """
+    from truckcool.studies.robustness import identified_model, robustness_scenarios
+
+    from truckcool.studies.inputs import resolve_inputs
+
+    cycles = _split(cycles) or list(PAPER_CYCLES)
+    _check_kind(opts["out"], "robustness")
+    # refuse a missing cycle or a bad config before the fit's 15 s
+    resolve_inputs(StudyFiles(params_file=opts["config"], cycles_dir=opts["cycles_dir"]), cycles)
+    with Console(stderr=True).status("fitting the identified model (virtual bench, once)"):
+        identified = identified_model(opts["out"], seed=identify_seed)
+    _run("robustness", robustness_scenarios(cycles, ambient_c, identified,
+                                            duration_s=opts["duration_s"]), opts,
+         {"cycles": cycles, "ambients_c": [ambient_c]})
 
 
 @study.command(short_help="Rebuild tables and figures of a study directory.")

@@ -106,6 +106,33 @@ def identify_and_validate(campaign: Campaign, *, split_min: float = SPLIT_MIN,
                                 settings=settings, provenance=provenance)
 
 
+def identify_synthetic(out_dir: str | Path, *, seed: int = 0, hours: float = 6.0,
+                       noise_free: bool = False, split_min: float | None = None,
+                       settings: FitSettings | None = None,
+                       progress: Callable[[int, float], None] | None = None
+                       ) -> IdentificationReport:
+    """The virtual test bench campaign, written to ``out_dir/campaign.csv``, read back and fitted.
+
+    What ``truckcool identify --synthetic`` does (the fit sees exactly what a user would read
+    from the file); the truth is Appendix A (``CircuitParams()``).
+    """
+    from truckcool.identification.bench import BenchSettings, SensorNoise, run_bench
+    from truckcool.identification.dataformat import read_campaign, write_campaign
+
+    bench = BenchSettings(duration_h=hours)
+    noise = SensorNoise.none() if noise_free else SensorNoise()
+    campaign = run_bench(settings=bench, noise=noise, seed=seed)
+    path = write_campaign(campaign, Path(out_dir) / "campaign.csv", comment=(
+        f"truckcool virtual test bench, seed {seed}, {hours:g} h, sensors {noise}\n"
+        "true parameters: CircuitParams() defaults (paper Appendix A)"))
+    campaign = read_campaign(path)
+    split = split_min if split_min is not None else bench.split_s / 60.0
+    return identify_and_validate(campaign, split_min=split, settings=settings,
+                                 progress=progress,
+                                 source_note=f"virtual test bench, seed {seed}, truth = "
+                                             "Appendix A", truth=CircuitParams())
+
+
 def write_outputs(report: IdentificationReport, out_dir: str | Path) -> dict[str, Path]:
     """Write the four result files into ``out_dir`` (each atomically)."""
     out = Path(out_dir)

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from truckcool.report.figures import energy_vs_compute, tcl1_over_distance
+from truckcool.report.robustness import robustness_figure, robustness_markdown
 from truckcool.report.tables import (
     compare_markdown,
     horizons_markdown,
@@ -70,6 +71,8 @@ def build_report(out_dir: Path, *, figures: bool = True) -> ReportFiles:
         text = weights_markdown(df)
     elif kind == "compare":
         text = compare_markdown(df, cycles, ambients, controllers)
+    elif kind == "robustness":
+        text = robustness_markdown(df)
     else:
         text = scenarios_markdown(df, f"Study '{kind}'")
     write_atomic(files.tables_md, text.encode())
@@ -83,6 +86,10 @@ def build_report(out_dir: Path, *, figures: bool = True) -> ReportFiles:
                     files.figures.append(p)
         elif kind == "horizons":
             p = energy_vs_compute(df, fig_dir / "energy_vs_compute.png")
+            if p:
+                files.figures.append(p)
+        elif kind == "robustness":
+            p = robustness_figure(df, fig_dir / "robustness.png")
             if p:
                 files.figures.append(p)
     return files

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from truckcool.errors import InputError
+from truckcool.estimation.ekf import ESTIMATOR_KINDS
 from truckcool.simulation.config import (
     CONTROLLER_KINDS,
     SECTIONS,
@@ -85,6 +86,8 @@ class Scenario:
         Parameter overrides ``("section.key", value)`` sorted by key, applied on top of the
         study's run configuration (sections in :data:`PARAM_SECTIONS`): the per-scenario hook
         of parameter-uncertainty and model-mismatch studies. Empty by default.
+    estimator : {"none", "ekf"}
+        State estimator between plant and controller (``run_case(estimator=...)``).
     label : str
         Display name in tables (``T3``, ``K1=50 K2=0.02``); not part of the identity.
     """
@@ -95,6 +98,7 @@ class Scenario:
     nmpc: tuple[tuple[str, float], ...] = ()
     duration_s: float | None = None
     params: tuple[tuple[str, OverrideValue], ...] = ()
+    estimator: str = "none"
     label: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
@@ -116,6 +120,9 @@ class Scenario:
                              f"{', '.join(NMPC_OVERRIDE_KEYS)}")
         if self.nmpc and self.controller != "nmpc":
             raise InputError(f"NMPC overrides given for controller '{self.controller}'")
+        if self.estimator not in ESTIMATOR_KINDS:
+            raise InputError(f"unknown estimator '{self.estimator}'; valid: "
+                             f"{', '.join(ESTIMATOR_KINDS)}")
         self._check_params()
 
     def _check_params(self) -> None:
@@ -133,7 +140,8 @@ class Scenario:
     @classmethod
     def make(cls, cycle: str, ambient_c: float, controller: str, *,
              nmpc: dict[str, float] | None = None, duration_s: float | None = None,
-             params: dict[str, Any] | None = None, label: str = "") -> Scenario:
+             params: dict[str, Any] | None = None, estimator: str = "none",
+             label: str = "") -> Scenario:
         """Build a scenario from plain values (``nmpc`` and ``params`` as dicts).
 
         ``params`` values take the type of their field in the run-configuration schema (an
@@ -144,20 +152,24 @@ class Scenario:
                             for k, v in (params or {}).items()))
         return cls(cycle=cycle, ambient_c=float(ambient_c), controller=controller,  # type: ignore[arg-type]
                    nmpc=overrides, duration_s=None if duration_s is None else float(duration_s),
-                   params=pars, label=label)
+                   params=pars, estimator=estimator, label=label)
 
     def spec(self) -> dict[str, Any]:
         """JSON-safe specification (identity fields only)."""
-        return {"cycle": self.cycle, "ambient_c": self.ambient_c, "controller": self.controller,
-                "nmpc": dict(self.nmpc), "duration_s": self.duration_s,
-                "params": dict(self.params)}
+        spec = {"cycle": self.cycle, "ambient_c": self.ambient_c,
+                "controller": self.controller, "nmpc": dict(self.nmpc),
+                "duration_s": self.duration_s, "params": dict(self.params)}
+        if self.estimator != "none":  # absent by default: earlier studies keep their ids
+            spec["estimator"] = self.estimator
+        return spec
 
     @classmethod
     def from_spec(cls, spec: dict[str, Any], label: str = "") -> Scenario:
         """Inverse of :meth:`spec`."""
         return cls.make(spec["cycle"], spec["ambient_c"], spec["controller"],
                         nmpc=spec.get("nmpc") or None, duration_s=spec.get("duration_s"),
-                        params=spec.get("params") or None, label=label)
+                        params=spec.get("params") or None,
+                        estimator=spec.get("estimator", "none"), label=label)
 
     def nmpc_overrides(self) -> dict[str, float | int] | None:
         """Overrides in the types ``run_case`` expects (horizons as int), or ``None``."""

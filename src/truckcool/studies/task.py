@@ -127,7 +127,8 @@ def execute(task: Task, inputs: ScenarioInputs) -> Outcome:
             result = run_case(cycle, scenario.ambient_c, scenario.controller,
                               cycles_dir=None if cycles_dir is None else str(cycles_dir),
                               config=config, duration_s=scenario.duration_s,
-                              keep_timeseries=task.keep_timeseries)
+                              keep_timeseries=task.keep_timeseries,
+                              estimator=scenario.estimator)
         summary = dict(result.summary)
         if task.keep_timeseries and result.timeseries is not None:
             ts = decimate(result.timeseries)
