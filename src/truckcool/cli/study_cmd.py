@@ -192,9 +192,8 @@ def robustness(cycles, ambient_c, identify_seed, **opts):
     condition), DIR/figures/robustness.png and DIR/results.csv; the identified model is fitted
     once into DIR/identified/.
     """
-    from truckcool.studies.robustness import identified_model, robustness_scenarios
-
     from truckcool.studies.inputs import resolve_inputs
+    from truckcool.studies.robustness import identified_model, robustness_scenarios
 
     cycles = _split(cycles) or list(PAPER_CYCLES)
     _check_kind(opts["out"], "robustness")
