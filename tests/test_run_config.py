@@ -145,3 +145,31 @@ def test_one_json_policy_non_finite_numbers_are_null(tmp_path):
                     and not any(k.arg == "allow_nan" for k in node.keywords)):
                 offenders.append(f"{py.relative_to(root)}:{node.lineno}")
     assert offenders == []
+
+
+def test_the_toml_template_is_complete_documented_and_loads_back(tmp_path):
+    from dataclasses import asdict
+
+    from truckcool.simulation.config import RunConfig, run_config_toml
+
+    text = run_config_toml()
+    for name in SECTIONS:
+        assert f"[{name}]" in text
+    assert "[estimator.sensors]" in text
+    assert "# K/W; paper Appendix A" in text  # units and sources as comments
+    path = tmp_path / "full.toml"
+    path.write_text(text)
+    loaded = load_run_config(path)
+    assert {k: v for k, v in asdict(loaded).items() if k != "source"} == \
+        {k: v for k, v in asdict(RunConfig()).items() if k != "source"}
+
+
+def test_params_piped_is_one_tab_separated_line_per_setting(capsys):
+    from truckcool.cli.main import main
+
+    assert main(["params", "--section", "actuators"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "section\tname\tvalue\tunit\tsource\tmeaning"
+    row = next(r.split("\t") for r in lines if "\tn_pump_max_rpm\t" in r)
+    assert row[:4] == ["actuators", "n_pump_max_rpm", "5600.0", "rpm"]
+    assert "SPEC" not in "\n".join(lines)  # sources cite the paper, not a document users lack

@@ -1,13 +1,14 @@
 """Typed, documented parameters of the MT cooling circuit and its actuators.
 
-Owns every number of SPEC sections 4-5: the identified values of the paper's Appendix A, the
+Owns every number of the circuit model and its actuators: the identified values of the paper's Appendix A, the
 fluid-property correlations, the air- and coolant-flow fits and the actuator power polynomials.
 Each field carries its unit (in its name and metadata), its source (paper table or equation, or
 "surrogate") and a docstring. Objects are immutable; overrides come from a TOML file
 (:func:`load_params`) and are validated: unknown keys, wrong types and non-physical values are
 refused with a one-line :class:`~truckcool.errors.InputError`.
 
-Readings of the garbled paper text (SPEC section 9) that these defaults rely on:
+Readings of the garbled paper text (its signs and exponents were lost in print) that these
+defaults rely on:
 
 * every "x 10 N" of a small quantity is x 10^-N (``r_m_oil_k_per_w``, ``r_aux_cl_k_per_w``,
   ``mu_air_pa_s``, ``mu_cl_pa_s``, the air-flow coefficients); ``a1_phx`` = 1.0291e10 is positive;
@@ -31,6 +32,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from truckcool.errors import InputError
 
 APPENDIX_A = "paper Appendix A (final identified value)"
+READING = "reading of the garbled print (see truckcool.params)"
 
 
 def quantity(default: float, unit: str, source: str, doc: str, **bounds: float) -> Any:
@@ -99,9 +101,9 @@ class CircuitParams(ParamsBase):
     m_cl2_kg: float = quantity(4.7542, "kg", APPENDIX_A,
                                "Coolant mass inside the radiator (node cl2, Eq. 20).", gt=0)
     # Lumped resistances and motor-housing convection
-    r_m_oil_k_per_w: float = quantity(4.5395e-4, "K/W", APPENDIX_A + "; 10^-4 per SPEC 9",
+    r_m_oil_k_per_w: float = quantity(4.5395e-4, "K/W", APPENDIX_A + "; x 10^-4, " + READING,
                                       "Motor-to-oil thermal resistance, per motor (R_th,M,oil).", gt=0)
-    r_aux_cl_k_per_w: float = quantity(7.5e-4, "K/W", APPENDIX_A + "; 10^-4 per SPEC 9",
+    r_aux_cl_k_per_w: float = quantity(7.5e-4, "K/W", APPENDIX_A + "; x 10^-4, " + READING,
                                        "Auxiliaries-to-coolant resistance (R_th,aux,cl).", gt=0)
     alpha_m_air_w_per_m2_k: float = quantity(57.35, "W/(m2 K)", APPENDIX_A,
                                              "Motor housing-to-air heat-transfer coefficient.", ge=0)
@@ -110,7 +112,7 @@ class CircuitParams(ParamsBase):
     # Plate heat exchangers (one of four): 1/UA = 1/(a1 mdot_oil^b1) + 1/G_wall + 1/(a2 mdot_cl^b2)
     g_wall_phx_w_per_k: float = quantity(212494.08, "W/K", APPENDIX_A,
                                          "Wall conductance of one PHX.", gt=0)
-    a1_phx: float = quantity(1.0291e10, "W/K/(kg/s)^b1", APPENDIX_A + " (positive, SPEC 9)",
+    a1_phx: float = quantity(1.0291e10, "W/K/(kg/s)^b1", APPENDIX_A + " (positive, " + READING + ")",
                              "PHX oil-side conductance coefficient.", gt=0)
     b1_phx: float = quantity(5.725, "-", APPENDIX_A, "PHX oil-side flow exponent.", ge=0)
     a2_phx: float = quantity(658.75, "W/K/(kg/s)^b2", APPENDIX_A,
@@ -131,7 +133,7 @@ class CircuitParams(ParamsBase):
         "and Q_rad of Eq. 20 is the sum of both. 1 reads Eqs. 24-33 as one radiator for the "
         "whole package. Why 2: with 1, full fan and pump at 80 km/h reject only about "
         "1.2 kW/K x (T_cl2 - T_amb), so the heat loads the paper's temperatures imply (about "
-        "26 kW, SPEC 7) would hold T_cl1 above 61 degC at 40 degC ambient even at full cooling, "
+        "26 kW) would hold T_cl1 above 61 degC at 40 degC ambient even at full cooling, "
         "while the paper's validated model keeps it at 52 degC mean; with 2 the full-cooling "
         "steady state is 53 degC, in line with the paper's Tables 12-17.", ge=1)
     d_h_air_m: float = quantity(0.001, "m", APPENDIX_A, "Air-side hydraulic diameter.", gt=0)
@@ -140,21 +142,21 @@ class CircuitParams(ParamsBase):
                                            "Thermal conductivity of air.", gt=0)
     lambda_cl_w_per_m_k: float = quantity(0.4165, "W/(m K)", APPENDIX_A,
                                           "Thermal conductivity of the coolant.", gt=0)
-    mu_air_pa_s: float = quantity(1.9e-5, "kg/(m s)", APPENDIX_A + "; 10^-5 per SPEC 9",
+    mu_air_pa_s: float = quantity(1.9e-5, "kg/(m s)", APPENDIX_A + "; x 10^-5, " + READING,
                                   "Dynamic viscosity of air.", gt=0)
-    mu_cl_pa_s: float = quantity(3.2834e-3, "kg/(m s)", APPENDIX_A + "; 10^-3 per SPEC 9",
+    mu_cl_pa_s: float = quantity(3.2834e-3, "kg/(m s)", APPENDIX_A + "; x 10^-3, " + READING,
                                  "Dynamic viscosity of the coolant.", gt=0)
     s_air_m2: float = quantity(0.334595, "m2", APPENDIX_A, "Air-side free-flow cross-section.", gt=0)
     s_cl_m2: float = quantity(0.007, "m2", APPENDIX_A, "Coolant-side free-flow cross-section.", gt=0)
     a_air_m2: float = quantity(83.4748, "m2", APPENDIX_A, "Air-side heat-transfer area.", gt=0)
     a_cl_m2: float = quantity(0.154, "m2", APPENDIX_A, "Coolant-side heat-transfer area.", gt=0)
-    c_p_air_j_per_kg_k: float = quantity(1005.0, "J/(kg K)", "SPEC 4 (paper Table A3)",
+    c_p_air_j_per_kg_k: float = quantity(1005.0, "J/(kg K)", "paper Table A3",
                                          "Specific heat of air.", gt=0)
     # Air flow through the radiator package, Eq. 33 (v in km/h)
     air_a0_kg_s: float = quantity(1.51977, "kg/s", "paper Table A7",
                                   "Fan share of air flow at full fan speed and standstill.", gt=0)
     air_a1_kg_s_per_kmh: float = quantity(-1.15309e-2, "kg/(s km/h)",
-                                          "paper Table A7; negative per SPEC 9",
+                                          "paper Table A7; negative, " + READING,
                                           "Linear speed term of the fan share (negative: the fan's "
                                           "share falls as ram air rises).")
     air_a2_kg_s_per_kmh2: float = quantity(9.07218e-5, "kg/(s (km/h)^2)", "paper Table A7",
@@ -178,11 +180,11 @@ class CircuitParams(ParamsBase):
     c_oil_intercept_j_per_kg_k: float = quantity(1864.0, "J/(kg K)", "paper Table A3",
                                                  "Oil heat capacity at 0 degC.", gt=0)
     rho_oil_kg_m3: float = quantity(848.0, "kg/m3", "paper Table A3", "Oil density (constant).", gt=0)
-    c_cl_slope: float = quantity(4.3, "J/(kg K^2)", "paper Table A3; 0.0043 kJ per SPEC 9",
+    c_cl_slope: float = quantity(4.3, "J/(kg K^2)", "paper Table A3; 0.0043 kJ/(kg K^2), " + READING,
                                  "Coolant heat capacity slope: c_cl = slope T + intercept.")
     c_cl_intercept_j_per_kg_k: float = quantity(3225.4, "J/(kg K)", "paper Table A3",
                                                 "Coolant heat capacity at 0 degC.", gt=0)
-    rho_cl_slope: float = quantity(-0.6154, "kg/(m3 K)", "paper Table A3; falling per SPEC 9",
+    rho_cl_slope: float = quantity(-0.6154, "kg/(m3 K)", "paper Table A3; falling, " + READING,
                                    "Coolant density slope: rho_cl = slope T + intercept.")
     rho_cl_intercept_kg_m3: float = quantity(1072.6, "kg/m3", "paper Table A3",
                                              "Coolant density at 0 degC.", gt=0)
@@ -191,11 +193,11 @@ class CircuitParams(ParamsBase):
 class ActuatorParams(ParamsBase):
     """Electrical power models and physical speed ranges of fans and pump (paper 3.5, 3.14)."""
 
-    fan_c3_w: float = quantity(4e-4, "W/%^3", "paper Eq. 37; sign per SPEC 9",
+    fan_c3_w: float = quantity(4e-4, "W/%^3", "paper Eq. 37; sign, " + READING,
                                "Cubic coefficient of one fan set's power, n in % of rated speed.")
-    fan_c2_w: float = quantity(-1.04e-2, "W/%^2", "paper Eq. 37; sign per SPEC 9",
+    fan_c2_w: float = quantity(-1.04e-2, "W/%^2", "paper Eq. 37; sign, " + READING,
                                "Quadratic coefficient of one fan set's power.")
-    fan_c1_w: float = quantity(0.791, "W/%", "paper Eq. 37; 7.91e-1 per SPEC 9",
+    fan_c1_w: float = quantity(0.791, "W/%", "paper Eq. 37; 7.91e-1, " + READING,
                                "Linear coefficient of one fan set's power.")
     fan_sets: int = Field(2, ge=1, description="Number of fan sets (two radiators); P_fan = sets P_fan,s.",
                           json_schema_extra={"unit": "-", "source": "paper Eq. 38"})
@@ -203,10 +205,10 @@ class ActuatorParams(ParamsBase):
                                       "Rated fan speed (100 %).", gt=0)
     n_fan_min_rpm: float = quantity(0.0, "rpm", "paper Table 9", "Lowest fan command.", ge=0)
     n_fan_max_rpm: float = quantity(2570.0, "rpm", "paper Table 9", "Highest fan command.", gt=0)
-    pump_c1_w_per_rpm: float = quantity(0.18405, "W/rpm", "surrogate (SPEC 3)",
+    pump_c1_w_per_rpm: float = quantity(0.18405, "W/rpm", "surrogate: a cubic through the paper's 270 W at 1400 rpm and 1820 W at 5600 rpm",
                                         "Linear term of the pump power cubic through 270 W at "
                                         "1400 rpm and 1820 W at 5600 rpm, P(0) = 0.")
-    pump_c3_w_per_rpm3: float = quantity(4.4946e-9, "W/rpm^3", "surrogate (SPEC 3)",
+    pump_c3_w_per_rpm3: float = quantity(4.4946e-9, "W/rpm^3", "surrogate: a cubic through the paper's 270 W at 1400 rpm and 1820 W at 5600 rpm",
                                          "Cubic term of the pump power surrogate.")
     n_pump_rated_rpm: float = quantity(7000.0, "rpm", "paper 3.14", "Rated pump speed (100 %).", gt=0)
     n_pump_min_rpm: float = quantity(1400.0, "rpm", "paper Table 9",

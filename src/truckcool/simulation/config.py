@@ -274,3 +274,64 @@ def run_config_from_text(text: str | None, *, source: str = "<run config>",
         raise InputError(f"not valid TOML: {err}", path=source) from None
     return run_config_from_dict(data, source=source, overrides=overrides,
                                 nmpc_overrides=nmpc_overrides)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | float):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"no TOML form for {v!r}")
+
+
+def _describe_field(info) -> str:
+    extra = info.json_schema_extra or {}
+    bits = [b for b in (extra.get("unit"), extra.get("source")) if b and b != "-"]
+    doc = " ".join((info.description or "").split())
+    if len(doc) > 110:
+        doc = doc[:107].rsplit(" ", 1)[0] + " ..."
+    return "; ".join([*bits, doc]) if doc else "; ".join(bits)
+
+
+def _toml_table(name: str, obj: ParamsBase, lines: list[str], *, doc: str = "") -> None:
+    lines.append("")
+    lines.append(f"[{name}]" + (f"  # {doc}" if doc else ""))
+    nested = []
+    for field_name, info in type(obj).model_fields.items():
+        value = getattr(obj, field_name)
+        if isinstance(value, ParamsBase):
+            nested.append((field_name, value, info))
+            continue
+        lines.append(f"# {_describe_field(info)}")
+        if value is None:
+            lines.append(f"# {field_name} =   (unset: see above)")
+        else:
+            lines.append(f"{field_name} = {_toml_value(value)}")
+    for field_name, value, info in nested:
+        _toml_table(f"{name}.{field_name}", value, lines, doc=info.description or "")
+
+
+def run_config_toml(config: RunConfig | None = None, *, header: str = "") -> str:
+    """A complete run-configuration TOML of ``config``: every table of :data:`SECTIONS`, every
+    key with its value, and its unit, source and meaning as a comment above it.
+
+    Loadable with :func:`load_run_config` (``truckcool params --toml > run.toml``).
+    ``[controller_circuit]`` is written empty: it holds only the keys in which the controller's
+    model differs from the plant's.
+    """
+    config = config or RunConfig()
+    lines = [f"# {h}" for h in header.splitlines()] if header else []
+    for name, sec in SECTIONS.items():
+        if name == "controller_circuit":
+            lines += ["", f"[{name}]  # {sec.doc}",
+                      "# e.g. r_aux_cl_k_per_w = 9.0e-4   (the plant keeps [circuit]'s value)"]
+            differs = {k: v for k, v in config.controller_circuit.model_dump().items()
+                       if v != getattr(config.circuit, k)}
+            lines += [f"{k} = {_toml_value(v)}" for k, v in differs.items()]
+            continue
+        _toml_table(name, getattr(config, name), lines, doc=sec.doc)
+    return "\n".join(lines).lstrip("\n") + "\n"
