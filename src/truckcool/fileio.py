@@ -4,16 +4,45 @@ A file appears under its final name only once it is complete: writers get a temp
 beside the target (same folder, same suffix, so format inference by extension still works) and
 the file is renamed onto the target on success (``os.replace`` is atomic on POSIX) or removed on
 failure. A killed run therefore never leaves a half-written result behind.
+
+The file gets the permissions an ordinary ``open(path, "w")`` would give it (``0o666`` less the
+process umask, e.g. ``-rw-r--r--`` under umask 022), not ``mkstemp``'s private ``0o600``: study
+results are meant to be shared.
 """
 
 from __future__ import annotations
 
 import os
 import tempfile
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+
+_UMASK_LOCK = threading.Lock()
+
+
+def current_umask() -> int:
+    """The process umask, read without changing it where the OS allows.
+
+    Linux reports it in ``/proc/self/status`` (``Umask:`` line, since 4.7). Elsewhere it can
+    only be read by setting it (``os.umask``) and restoring it; a lock keeps two threads of
+    this module from interleaving that pair, though other code calling ``os.umask`` meanwhile
+    could still see the temporary value.
+    """
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    with _UMASK_LOCK:
+        mask = os.umask(0o077)
+        os.umask(mask)
+    return mask
 
 
 @contextmanager
@@ -33,6 +62,9 @@ def atomic_path(path: str | Path, *, fsync: bool = False,
     os.close(fd)
     try:
         yield tmp
+        # mkstemp made it 0o600; give it the mode open() would have (after the writer, which
+        # may have replaced the file)
+        os.chmod(tmp, 0o666 & ~current_umask())
         if fsync:
             with open(tmp, "rb+") as fh:
                 os.fsync(fh.fileno())
