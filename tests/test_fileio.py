@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from truckcool.fileio import current_umask, write_text
+from truckcool.fileio import atomic_path, current_umask, write_text
 
 _WRITE_UNDER_UMASK = """
 import os, sys
@@ -46,11 +46,8 @@ def test_current_umask_reads_the_umask_without_changing_it(tmp_path):
 
 def test_a_failed_write_leaves_nothing(tmp_path):
     target = tmp_path / "out.txt"
-    with pytest.raises(ZeroDivisionError):
-        from truckcool.fileio import atomic_path
-
-        with atomic_path(target) as tmp:
-            Path(tmp).write_text("half")
-            1 / 0
+    with pytest.raises(RuntimeError, match="writer failed"), atomic_path(target) as tmp:
+        Path(tmp).write_text("half")
+        raise RuntimeError("writer failed")
     assert list(tmp_path.iterdir()) == []
     assert write_text(target, "ok").read_text() == "ok"

@@ -4,7 +4,10 @@ A :class:`Scenario` is the *specification* of a run (cycle, ambient, controller,
 optional truncation). Its :attr:`~Scenario.scenario_id` depends on the specification only, so a
 changed parameter file or a new package version maps to the same slot on disk and is recomputed
 there. The :func:`fingerprint` additionally covers everything else the result depends on: the
-parameter file's content, the package version and the cycle file's content.
+parameter file's content, the cycle file's content, the package version and the package's
+*code and shipped data* (:func:`code_fingerprint`): under an editable install the version stays
+the same across edits, so without the code hash a physics change would silently reuse results
+computed by the old physics.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import json
 import math
 import re
 from dataclasses import dataclass, field
+from functools import cache
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any, Literal
@@ -57,6 +61,30 @@ def package_version() -> str:
         return version("truckcool")
     except PackageNotFoundError:  # running from a source tree without metadata
         return "unknown"
+
+
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
+"""The ``truckcool`` package directory whose code and data :func:`code_fingerprint` hashes."""
+
+
+@cache
+def code_fingerprint(package_dir: Path = PACKAGE_DIR) -> str:
+    """SHA-256 over the package's source and shipped data, once per process.
+
+    Every ``*.py`` file under ``package_dir`` and every file under ``package_dir/data``, sorted
+    by relative path; each contributes its relative path and content, so a renamed or moved
+    module changes the hash too. Byte-compiled caches are not read.
+    """
+    files = set(package_dir.rglob("*.py"))
+    data_dir = package_dir / "data"
+    if data_dir.is_dir():
+        files |= {p for p in data_dir.rglob("*") if p.is_file() and "__pycache__" not in p.parts}
+    h = hashlib.sha256()
+    for rel, path in sorted((p.relative_to(package_dir).as_posix(), p) for p in files):
+        content = path.read_bytes()
+        h.update(f"{rel}\0{len(content)}\0".encode())
+        h.update(content)
+    return h.hexdigest()
 
 
 @dataclass(frozen=True)
@@ -203,11 +231,18 @@ class ScenarioInputs:
 
 
 def fingerprint(scenario: Scenario, inputs: ScenarioInputs) -> str:
-    """SHA-256 of the scenario spec, params content, package version and cycle content."""
+    """SHA-256 of everything a scenario's result depends on.
+
+    The scenario spec (with its parameter overrides), the run configuration's content, the
+    package version, the package's code and shipped data (:func:`code_fingerprint` of the
+    code running this process, the same code the local workers import) and the cycle file's
+    content.
+    """
     parts = {
         "spec": scenario.spec(),
         "params_sha256": None if inputs.params_text is None else _sha256(inputs.params_text),
         "version": inputs.version,
+        "code_sha256": code_fingerprint(),
         "cycle_sha256": (f"generated:{scenario.cycle}" if inputs.cycle_file is None
                          else _sha256(inputs.cycle_file[1])),
     }
