@@ -34,6 +34,9 @@ def _register() -> None:
     from truckcool.cli import identify_cmd
 
     cli.add_command(identify_cmd.identify)
+    from truckcool.cli import cache_cmd
+
+    cli.add_command(cache_cmd.cache_command)
 
 
 def main(argv: list[str] | None = None) -> int:
