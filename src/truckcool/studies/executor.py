@@ -3,8 +3,16 @@
 All three pools expose the same calls as :mod:`concurrent.futures`: ``submit(fn, *args)``
 returning a future with ``result()``, and ``as_completed(futures)`` yielding futures as they
 finish; plus ``share(obj)``, which lets a large argument common to many tasks (a cycle file's
-content) travel to a Dask cluster once instead of once per task. The study runner is written
-once against that interface; choosing a Dask cluster is one option (``--scheduler ADDRESS``).
+content) travel to a Dask cluster once instead of once per task, and ``crash(exc)``, which
+tells a task whose worker process died (to be retried) from a task that failed. The study
+runner is written once against that interface; choosing a Dask cluster is one option
+(``--scheduler ADDRESS``).
+
+Worker deaths: the local :class:`ProcessPool` gives each worker its own pipe, so a worker
+killed mid-scenario fails exactly that scenario with :class:`WorkerDied` and is replaced; on
+Dask the scheduler reruns a task whose worker died up to ``allowed-failures`` times and then
+reports ``KilledWorker``. Either way the runner resubmits up to
+:attr:`ExecutionConfig.retry_crashed` times.
 """
 
 from __future__ import annotations
@@ -12,11 +20,15 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
+import signal
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from multiprocessing.connection import wait as mp_wait
 from typing import Any, Protocol
 
 from truckcool.errors import InputError
@@ -34,6 +46,10 @@ class Pool(Protocol):
     def as_completed(self, futures: Iterable[Any]) -> Iterator[Any]: ...
 
     def cancel(self, futures: Iterable[Any]) -> None: ...
+
+    def crash(self, exc: BaseException) -> str | None:
+        """How the worker died if ``exc`` means the task's worker died, else None."""
+        ...
 
 
 class SerialPool:
@@ -69,12 +85,15 @@ class SerialPool:
         for fut in futures:
             fut.cancel()
 
+    def crash(self, exc: BaseException) -> str | None:
+        return None  # a task that kills this process kills the study with it
+
 
 def _exit_with_parent(parent_pid: int, poll_s: float = 0.5) -> None:
-    """Worker initializer: leave when the submitting process is gone.
+    """In a worker: leave when the submitting process is gone.
 
-    A pool worker otherwise outlives a parent killed with SIGKILL, idle forever (it holds its
-    own end of the task queue, so it never sees end-of-file).
+    A worker busy with a long scenario would otherwise outlive a parent killed with SIGKILL,
+    running on for nothing (it notices the closed pipe only when it sends its result).
     """
 
     def watch() -> None:
@@ -86,29 +105,204 @@ def _exit_with_parent(parent_pid: int, poll_s: float = 0.5) -> None:
     threading.Thread(target=watch, name="truckcool-parent-watch", daemon=True).start()
 
 
+class WorkerDied(RuntimeError):
+    """The worker process running a task died before answering (SIGKILL, a crash).
+
+    Attributes
+    ----------
+    how : str
+        The signal or exit status (``SIGKILL``, ``SIGSEGV``, ``exit status 1``).
+    times : int or None
+        How often the task's worker died (the runner's final verdict); None for one death.
+    """
+
+    def __init__(self, how: str, times: int | None = None) -> None:
+        count = "" if times is None else f" {times} time{'s' if times != 1 else ''}"
+        super().__init__(f"worker process died ({how}){count}")
+        self.how = how
+        self.times = times
+
+
+def _describe_exit(exitcode: int | None) -> str:
+    if exitcode is None:
+        return "unknown exit"
+    if exitcode < 0:
+        try:
+            return signal.Signals(-exitcode).name
+        except ValueError:
+            return f"signal {-exitcode}"
+    return f"exit status {exitcode}"
+
+
+def _worker_loop(conn: Connection, parent_pid: int) -> None:
+    """Body of a :class:`ProcessPool` worker: run ``(fn, args)`` items until told to stop."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    _exit_with_parent(parent_pid)
+    while True:
+        try:
+            item = conn.recv()
+        except EOFError:
+            return
+        if item is None:
+            return
+        fn, args = item
+        try:
+            reply = (True, fn(*args))
+        except BaseException as exc:  # noqa: BLE001 - surfaced through result()
+            reply = (False, exc)
+        try:
+            conn.send(reply)
+        except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result
+            conn.send((False, RuntimeError(f"task result could not be sent back: "
+                                           f"{type(exc).__name__}: {exc}")))
+
+
+@dataclass
+class _Worker:
+    process: Any
+    conn: Connection
+    future: cf.Future | None = None
+
+
 class ProcessPool:
-    """``concurrent.futures.ProcessPoolExecutor`` with ``spawn`` workers.
+    """Local ``spawn`` worker processes, one task at a time each, surviving worker deaths.
 
     ``spawn`` rather than ``fork``: the parent may hold threads (rich's refresh thread,
     CasADi/BLAS pools), and forking a threaded process can deadlock the child.
+
+    Unlike ``concurrent.futures.ProcessPoolExecutor``, whose whole pool breaks when one worker
+    dies, each worker has its own pipe: when one dies (SIGKILL from the out-of-memory killer, a
+    segfault in native code), exactly the task it was running fails with :class:`WorkerDied`,
+    the other tasks keep running, and a fresh process replaces it. Retrying is the caller's
+    decision (the study runner's ``retry_crashed``). Tasks run while :meth:`as_completed` is
+    iterated.
     """
 
-    def __init__(self, executor: cf.ProcessPoolExecutor, jobs: int) -> None:
-        self._executor = executor
+    def __init__(self, jobs: int) -> None:
+        self._ctx = multiprocessing.get_context("spawn")
+        self._jobs = jobs
+        self._workers: list[_Worker] = []
+        self._queue: deque[tuple[cf.Future, Callable[..., Any], tuple]] = deque()
+        self.deaths: list[str] = []
+        """How each worker process that died while running a task ended (``SIGKILL``...)."""
         self.description = f"{jobs} local processes"
 
     def share(self, obj: Any) -> Any:
         return obj  # pickled per task over a local pipe: cheap
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> cf.Future:
-        return self._executor.submit(fn, *args)
+        fut: cf.Future = cf.Future()
+        self._queue.append((fut, fn, args))
+        return fut
+
+    def crash(self, exc: BaseException) -> str | None:
+        """How the worker died if ``exc`` says the task's worker died, else None."""
+        return exc.how if isinstance(exc, WorkerDied) else None
+
+    def _spawn(self) -> _Worker:
+        ours, theirs = self._ctx.Pipe()
+        proc = self._ctx.Process(target=_worker_loop, args=(theirs, os.getpid()),
+                                 name="truckcool-worker", daemon=True)
+        proc.start()
+        theirs.close()
+        worker = _Worker(proc, ours)
+        self._workers.append(worker)
+        return worker
+
+    def _retire(self, worker: _Worker) -> str:
+        """Forget a dead worker; return how it ended."""
+        self._workers.remove(worker)
+        worker.conn.close()
+        worker.process.join(5)
+        return _describe_exit(worker.process.exitcode)
+
+    def _dispatch(self) -> None:
+        """Give queued tasks to idle workers, starting workers up to ``jobs``."""
+        while self._queue:
+            idle = next((w for w in self._workers if w.future is None), None)
+            if idle is None:
+                if len(self._workers) >= self._jobs:
+                    return
+                idle = self._spawn()
+            fut, fn, args = self._queue.popleft()
+            if fut.cancelled():
+                continue
+            try:
+                idle.conn.send((fn, args))
+            except (BrokenPipeError, ConnectionResetError, EOFError):  # died while idle
+                self._retire(idle)
+                self._queue.appendleft((fut, fn, args))
+                continue
+            except Exception as exc:  # noqa: BLE001 - unpicklable task: nothing was sent
+                fut.set_exception(exc)
+                continue
+            fut.set_running_or_notify_cancel()
+            idle.future = fut
+
+    def _collect(self, worker: _Worker) -> None:
+        """The busy ``worker`` signalled: take its reply, or notice its death."""
+        fut = worker.future
+        try:
+            if worker.conn.poll():
+                ok, value = worker.conn.recv()
+                worker.future = None
+                if ok:
+                    fut.set_result(value)
+                else:
+                    fut.set_exception(value)
+                return
+        except (EOFError, OSError):  # died, possibly half-way through its reply
+            pass
+        except Exception as exc:  # noqa: BLE001 - a reply that cannot be unpickled
+            worker.future = None
+            fut.set_exception(exc)
+            return
+        if worker.process.is_alive() and not worker.conn.closed:
+            return  # woken without a reply (cannot happen with one task per worker)
+        how = self._retire(worker)
+        self.deaths.append(how)
+        fut.set_exception(WorkerDied(how))
 
     def as_completed(self, futures: Iterable[cf.Future]) -> Iterator[cf.Future]:
-        return cf.as_completed(list(futures))
+        remaining = set(futures)
+        while remaining:
+            for fut in [f for f in remaining if f.done()]:
+                remaining.discard(fut)
+                yield fut
+            if not remaining:
+                return
+            self._dispatch()
+            busy = [w for w in self._workers if w.future is not None]
+            if not busy:
+                if all(f.done() for f in remaining):
+                    continue
+                raise RuntimeError("tasks were waited for that this pool does not hold")
+            ready = set(mp_wait([w.conn for w in busy] + [w.process.sentinel for w in busy]))
+            for worker in busy:
+                if worker.conn in ready or worker.process.sentinel in ready:
+                    self._collect(worker)
 
     def cancel(self, futures: Iterable[cf.Future]) -> None:
         for fut in futures:
-            fut.cancel()
+            fut.cancel()  # queued ones; running ones end with close()
+
+    def close(self) -> None:
+        """Stop every worker: idle ones are told to leave, busy ones (an interrupt) terminated."""
+        for worker in list(self._workers):
+            try:
+                if worker.future is None:
+                    worker.conn.send(None)
+                else:
+                    worker.process.terminate()
+            except OSError:
+                pass
+        for worker in self._workers:
+            worker.process.join(10)
+            if worker.process.is_alive():
+                worker.process.kill()
+                worker.process.join()
+            worker.conn.close()
+        self._workers.clear()
 
 
 class DaskPool:
@@ -136,6 +330,13 @@ class DaskPool:
     def cancel(self, futures: Iterable[Any]) -> None:
         self._client.cancel(list(futures))
 
+    def crash(self, exc: BaseException) -> str | None:
+        """``KilledWorker``: the scheduler saw the task's workers die more often than its
+        ``distributed.scheduler.allowed-failures`` (it reran the task that often itself)."""
+        from distributed import KilledWorker
+
+        return "Dask KilledWorker" if isinstance(exc, KilledWorker) else None
+
 
 def default_jobs() -> int:
     """Cores this process may use (``sched_getaffinity``, else ``cpu_count``)."""
@@ -158,15 +359,23 @@ class ExecutionConfig:
         Address of a Dask scheduler (``tcp://host:8786``); the cluster's workers run the tasks.
     connect_timeout_s : float
         How long to try reaching the scheduler before giving up.
+    retry_crashed : int
+        How many times a scenario whose worker process died (SIGKILL by the out-of-memory
+        killer, a crash in native code, a Dask worker lost) is submitted again before it is
+        recorded as failed. Other scenarios running at the time are not affected. 0 records
+        it failed at the first death.
     """
 
     jobs: int | None = None
     scheduler: str | None = None
     connect_timeout_s: float = 10.0
+    retry_crashed: int = 2
 
     def __post_init__(self) -> None:
         if self.jobs is not None and self.jobs < 1:
             raise InputError(f"--jobs {self.jobs}: need at least 1 process")
+        if self.retry_crashed < 0:
+            raise InputError(f"--retries {self.retry_crashed}: need 0 or more")
 
 
 @contextmanager
@@ -193,10 +402,8 @@ def open_pool(config: ExecutionConfig, n_tasks: int) -> Iterator[Pool]:
     if jobs == 1:
         yield SerialPool()
         return
-    executor = cf.ProcessPoolExecutor(max_workers=jobs,
-                                      mp_context=multiprocessing.get_context("spawn"),
-                                      initializer=_exit_with_parent, initargs=(os.getpid(),))
+    pool = ProcessPool(jobs)
     try:
-        yield ProcessPool(executor, jobs)
+        yield pool
     finally:
-        executor.shutdown(wait=True, cancel_futures=True)
+        pool.close()

@@ -5,6 +5,11 @@ A scenario counts as done when its record exists with status ``ok`` and the same
 failed, or computed from other inputs) is submitted, longest first so the last task to finish
 is a short one. Each outcome is written the moment it arrives, so killing the runner loses at
 most the scenarios still running.
+
+A scenario whose worker process died (SIGKILL, e.g. by the out-of-memory killer, a crash in
+native code, a lost Dask worker) is submitted again, up to ``ExecutionConfig.retry_crashed``
+times, then recorded as failed with the reason (``worker process died (SIGKILL) 3 times``).
+Every scenario's record is written exactly once per run, when its final outcome is known.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from rich.progress import (
 )
 
 from truckcool.errors import InputError
-from truckcool.studies.executor import ExecutionConfig, open_pool
+from truckcool.studies.executor import ExecutionConfig, WorkerDied, open_pool
 from truckcool.studies.inputs import StudyFiles, resolve_inputs
 from truckcool.studies.scenario import Scenario, ScenarioInputs, fingerprint
 from truckcool.studies.store import StudyStore
@@ -41,6 +46,8 @@ class StudyRun:
     ----------
     computed, skipped, failed : list of str
         Scenario ids run now (successfully), found done, and failed now.
+    retried : list of str
+        Scenario ids submitted again because their worker process died, once per retry.
     records : list of dict
         The stored record of every scenario of the study, in study order (``None`` entries
         cannot occur after a completed run; an interrupted run raises instead).
@@ -51,6 +58,7 @@ class StudyRun:
     computed: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     failed: list[str] = field(default_factory=list)
+    retried: list[str] = field(default_factory=list)
     records: list[dict[str, Any]] = field(default_factory=list)
     pool: str = ""
 
@@ -124,28 +132,46 @@ def run_study(kind: str, scenarios: Sequence[Scenario], out_dir: Path, *,
         bar_id = bar.add_task(kind, total=len(tasks), last="")
         if pool is not None and tasks:
             run.pool = pool.description
-            _drain(pool, tasks, inputs, store, run, lambda last: bar.update(bar_id, advance=1,
-                                                                    last=last))
+            _drain(pool, tasks, inputs, store, run, execution.retry_crashed,
+                   lambda last, step=1: bar.update(bar_id, advance=step, last=last))
     run.records = [store.read_record(i) for i in ids]
     return run
 
 
 def _drain(pool, tasks: list[Task], inputs: dict[str, ScenarioInputs], store: StudyStore,
-           run: StudyRun, advance) -> None:
-    """Submit every task, persist each outcome as it arrives; cancel the rest on interrupt."""
+           run: StudyRun, retry_crashed: int, advance) -> None:
+    """Submit every task, persist each final outcome as it arrives; cancel the rest on interrupt.
+
+    A task whose worker died goes back to the pool (up to ``retry_crashed`` times) instead of
+    being written; each task leaves ``pending`` exactly once with its final outcome, so each
+    record is written once.
+    """
     shared = {cycle: pool.share(inp) for cycle, inp in inputs.items()
               if any(t.scenario.cycle == cycle for t in tasks)}
-    futures = {pool.submit(execute, t, shared[t.scenario.cycle]): t for t in tasks}
+    pending = {pool.submit(execute, t, shared[t.scenario.cycle]): t for t in tasks}
+    deaths: dict[str, list[str]] = {}
     try:
-        for fut in pool.as_completed(futures):
-            task = futures[fut]
-            try:
-                outcome = fut.result()
-            except Exception as exc:  # noqa: BLE001 - lost worker, cancelled future...
-                outcome = failed_outcome(task, exc)
-            store.write_outcome(outcome, task.scenario.spec(), task.scenario.label)
-            (run.computed if outcome.status == "ok" else run.failed).append(outcome.scenario_id)
-            advance(f"{outcome.scenario_id} {'ok' if outcome.status == 'ok' else 'FAILED'}")
+        while pending:
+            for fut in pool.as_completed(list(pending)):
+                task = pending.pop(fut)
+                sid = task.scenario.scenario_id
+                try:
+                    outcome = fut.result()
+                except Exception as exc:  # noqa: BLE001 - lost worker, cancelled future...
+                    how = pool.crash(exc)
+                    if how is not None:
+                        died = deaths.setdefault(sid, [])
+                        died.append(how)
+                        if len(died) <= retry_crashed:
+                            run.retried.append(sid)
+                            pending[pool.submit(execute, task, shared[task.scenario.cycle])] = task
+                            advance(f"{sid} retried: worker died ({how})", step=0)
+                            continue
+                        exc = WorkerDied(", ".join(dict.fromkeys(died)), times=len(died))
+                    outcome = failed_outcome(task, exc)
+                store.write_outcome(outcome, task.scenario.spec(), task.scenario.label)
+                (run.computed if outcome.status == "ok" else run.failed).append(sid)
+                advance(f"{sid} {'ok' if outcome.status == 'ok' else 'FAILED'}")
     except BaseException:
-        pool.cancel(futures)
+        pool.cancel(pending)
         raise
