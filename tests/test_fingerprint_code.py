@@ -79,3 +79,18 @@ def test_code_fingerprint_covers_source_and_data_but_not_caches(tmp_path):
     code_fingerprint.cache_clear()
     assert code_fingerprint(pkg) != with_data  # a moved module is different code
     code_fingerprint.cache_clear()
+
+
+def test_a_worker_running_other_code_refuses_the_task():
+    from truckcool.studies.inputs import StudyFiles, resolve_inputs
+    from truckcool.studies.scenario import Scenario, fingerprint
+    from truckcool.studies.task import Task, execute
+
+    s = Scenario.make("selv-like", 35.0, "rb", duration_s=60)
+    inputs = resolve_inputs(StudyFiles(), [s.cycle])[s.cycle]
+    fp = fingerprint(s, inputs)
+    stale = execute(Task(scenario=s, fingerprint=fp, code_sha256="0" * 64), inputs)
+    assert stale.status == "error" and "runs other truckcool code" in stale.error
+    assert stale.summary == {}
+    same = execute(Task(scenario=s, fingerprint=fp, code_sha256=code_fingerprint()), inputs)
+    assert same.status == "ok" and same.summary["duration_s"] > 0

@@ -172,3 +172,12 @@ def test_a_dask_worker_killed_mid_study(strict_cluster, tmp_path, killable, monk
         assert run.failed == [victim]
         assert recs[victim]["error"].startswith("WorkerDied: worker process died "
                                                 "(Dask KilledWorker) 1 time")
+
+
+def test_negative_retries_are_an_input_error(tmp_path, capsys):
+    from truckcool.cli.main import main
+
+    assert main(["compare", "--out", str(tmp_path / "s"), "--retries", "-1", "--cycles",
+                 "selv-like", "--no-progress"]) == 2
+    assert "--retries -1: need 0 or more" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()

@@ -72,6 +72,9 @@ def _execution_options(fn: Callable) -> Callable:
                           "this process."),
         click.option("--scheduler", metavar="ADDRESS",
                      help="Run on a Dask cluster (e.g. tcp://host:8786) instead of locally."),
+        click.option("--retries", "retries", type=int, default=2, show_default=True,
+                     help="Rerun a scenario whose worker process died (killed, out of memory) "
+                          "up to this many times before recording it as failed."),
         click.option("--config", "config", type=click.Path(dir_okay=False, path_type=Path),
                      help="Run configuration TOML ([circuit], [actuators], [nmpc], ...), as "
                           "for `truckcool simulate`; its content is part of each fingerprint."),
@@ -98,14 +101,17 @@ def _run(kind: str, scenarios, opts: dict, manifest_extra: dict | None = None) -
     console = Console(stderr=True)
     run = run_study(kind, scenarios, out,
                     files=StudyFiles(params_file=opts["config"], cycles_dir=opts["cycles_dir"]),
-                    execution=ExecutionConfig(jobs=opts["jobs"], scheduler=opts["scheduler"]),
+                    execution=ExecutionConfig(jobs=opts["jobs"], scheduler=opts["scheduler"],
+                                              retry_crashed=opts["retries"]),
                     progress=not opts["no_progress"], console=console,
                     manifest_extra=manifest_extra)
     files = build_report(out, figures=not opts["no_figures"])
     click.echo(files.tables_md.read_text())
     where = f" on {run.pool}" if run.pool else ""
+    retried = (f", {len(run.retried)} reruns after a worker process died" if run.retried
+               else "")
     console.print(f"{kind}: {len(run.computed)} computed{where}, {len(run.skipped)} already "
-                  f"done, {len(run.failed)} failed; wrote {files.results_csv}, "
+                  f"done, {len(run.failed)} failed{retried}; wrote {files.results_csv}, "
                   f"{files.tables_md}" + "".join(f", {p}" for p in files.figures),
                   soft_wrap=True)
     if run.failed:

@@ -33,7 +33,7 @@ from rich.progress import (
 from truckcool.errors import InputError
 from truckcool.studies.executor import ExecutionConfig, WorkerDied, open_pool
 from truckcool.studies.inputs import StudyFiles, resolve_inputs
-from truckcool.studies.scenario import Scenario, ScenarioInputs, fingerprint
+from truckcool.studies.scenario import Scenario, ScenarioInputs, code_fingerprint, fingerprint
 from truckcool.studies.store import StudyStore
 from truckcool.studies.task import Task, execute, failed_outcome
 
@@ -115,7 +115,8 @@ def run_study(kind: str, scenarios: Sequence[Scenario], out_dir: Path, *,
         if store.is_done(s.scenario_id, fp):
             run.skipped.append(s.scenario_id)
         else:
-            tasks.append(Task(scenario=s, fingerprint=fp, keep_timeseries=keep_timeseries))
+            tasks.append(Task(scenario=s, fingerprint=fp, keep_timeseries=keep_timeseries,
+                              code_sha256=code_fingerprint()))
     tasks.sort(key=lambda t: -t.scenario.estimated_cost())
     manifest = {"kind": kind, **(manifest_extra or {}),
                 "scenarios": [{"scenario_id": s.scenario_id, "label": s.label, **s.spec()}

@@ -3,6 +3,10 @@
 :func:`execute` runs in a worker process (local pool or Dask worker). It never raises for a
 failing simulation: the error and its traceback come back in the :class:`Outcome`, so one bad
 scenario cannot stop the others. Only the submitting process writes to the study directory.
+
+A worker whose truckcool code differs from the submitting process's (a Dask worker on a machine
+with another checkout) refuses the task: its result would be stored under a fingerprint that
+does not describe it.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from typing import Any
 import pandas as pd
 
 from truckcool.cycles.library import CYCLE_NAMES
-from truckcool.studies.scenario import Scenario, ScenarioInputs
+from truckcool.studies.scenario import Scenario, ScenarioInputs, code_fingerprint
 
 TIMESERIES_COLUMNS = ("t_s", "s_m", "t_cl1_c", "t_cl2_c", "t_aux_c", "t_m_c", "t_oil_c",
                       "n_fan_rpm", "n_pump_rpm")
@@ -36,11 +40,17 @@ MAX_TIMESERIES_ROWS = 4000
 
 @dataclass(frozen=True)
 class Task:
-    """A scenario and its fingerprint, shipped to a worker (its inputs travel separately)."""
+    """A scenario and its fingerprint, shipped to a worker (its inputs travel separately).
+
+    ``code_sha256`` is the submitting process's :func:`~truckcool.studies.scenario.
+    code_fingerprint` (part of ``fingerprint``); the worker checks that it runs the same code.
+    Empty skips the check.
+    """
 
     scenario: Scenario
     fingerprint: str
     keep_timeseries: bool = True
+    code_sha256: str = ""
 
 
 @dataclass(frozen=True)
@@ -163,6 +173,11 @@ def execute(task: Task, inputs: ScenarioInputs) -> Outcome:
     ts = err = tb = None
     status = "ok"
     try:
+        if task.code_sha256 and task.code_sha256 != code_fingerprint():
+            raise RuntimeError(f"this worker ({socket.gethostname()}:{os.getpid()}) runs other "
+                               f"truckcool code than the study's submitter (code hash "
+                               f"{code_fingerprint()[:12]}, expected {task.code_sha256[:12]}); "
+                               "install the same truckcool on every worker")
         from truckcool.simulation import run_case  # heavy import, done in the worker
 
         with tempfile.TemporaryDirectory(prefix="truckcool-task-") as scratch:
