@@ -3,8 +3,10 @@
 * :mod:`~truckcool.studies.definitions` - the paper's comparison matrix and the Table 6 / 7
   studies as lists of :class:`~truckcool.studies.scenario.Scenario`;
 * :mod:`~truckcool.studies.runner` - :func:`run_study`: skip what is done with the same
-  inputs, run the rest on a pool, persist each scenario atomically as it finishes;
-* :mod:`~truckcool.studies.executor` - the pools: in-process, local processes, Dask cluster;
+  inputs (and the same code), run the rest on a pool, persist each scenario atomically as it
+  finishes, rerun scenarios whose worker process died;
+* :mod:`~truckcool.studies.executor` - the pools: in-process, local processes (surviving
+  killed workers), Dask cluster;
 * :mod:`~truckcool.studies.store` - the study directory layout.
 """
 
