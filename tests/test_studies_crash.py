@@ -111,11 +111,14 @@ def test_without_retries_a_killed_worker_fails_its_scenario_only(tmp_path, killa
 @pytest.fixture(scope="module")
 def strict_cluster():
     """2 worker processes; the scheduler gives up on a task at its first lost worker
-    (``allowed-failures`` 0), so that recovering from it is the study runner's job."""
+    (``allowed-failures`` 0), so that recovering from it is the study runner's job. One task
+    at a time per worker (``worker-saturation`` 1), so a killed worker takes only the task it
+    runs with it, not one queued behind it."""
     distributed = pytest.importorskip("distributed")
     import dask
 
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0,
+                          "distributed.scheduler.worker-saturation": 1.0}), \
             distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
                                      dashboard_address=None) as cluster:
         yield cluster
@@ -150,6 +153,7 @@ def test_a_dask_worker_killed_mid_study(strict_cluster, tmp_path, killable, monk
     from distributed import Client
 
     with Client(strict_cluster) as client:  # the workers started before this test's setenv
+        client.wait_for_workers(2, timeout=60)  # one killed by an earlier test is back
         client.run(_crash_task.set_environ, {k: os.environ[k] for k in
                                              (_crash_task.MARKS_ENV, _crash_task.HOLD_ENV)})
     killed: list[int] = []
@@ -161,18 +165,41 @@ def test_a_dask_worker_killed_mid_study(strict_cluster, tmp_path, killable, monk
     watcher.join(1)
     assert len(killed) == 1
     recs = _check_written_once(out, scenarios, writes)
-    others = [s.scenario_id for s in scenarios if s.scenario_id != victim]
-    assert all(recs[sid]["status"] == "ok" for sid in others)
+    # Dask may also count a task queued on the dead worker as killed by it, or lose with it a
+    # finished result not yet fetched: such collateral scenarios are handled like the victim
     if retry_crashed:
-        assert run.retried == [victim] and run.failed == []
-        assert recs[victim]["status"] == "ok"
+        assert victim in run.retried and run.failed == []
+        assert all(r["status"] == "ok" for r in recs.values())
         assert int(recs[victim]["worker"].rsplit(":", 1)[1]) != killed[0]
         assert len(_crash_task.attempts(marks, victim)) == 2
     else:  # the old behaviour: the scenario is lost to the crash
-        assert run.failed == [victim]
-        assert recs[victim]["error"].startswith("WorkerDied: worker process died "
-                                                "(Dask KilledWorker) 1 time")
+        assert victim in run.failed and run.retried == []
+        for sid, rec in recs.items():
+            assert (rec["status"] == "ok") == (sid not in run.failed)
+        for sid in run.failed:
+            assert recs[sid]["error"] in (
+                "WorkerDied: worker process died (Dask KilledWorker) 1 time",
+                "WorkerDied: worker process died (Dask lost the task's data) 1 time")
 
+def test_shared_inputs_survive_the_death_of_a_worker_holding_them(strict_cluster):
+    """A cycle's content is shared once for all its scenarios; losing a worker that holds it
+    must not lose it for the scenarios still to run (scattered data cannot be recomputed)."""
+    from distributed import Client
+
+    from truckcool.studies.executor import DaskPool
+
+    with Client(strict_cluster) as client:
+        client.wait_for_workers(2, timeout=60)
+        pool = DaskPool(client, strict_cluster.scheduler_address)
+        data = pool.share(-42)
+        holders = client.who_has([data])[data.key]
+        address, pid = next(iter(client.run(os.getpid, workers=list(holders)).items()))
+        os.kill(pid, signal.SIGKILL)
+        deadline = time.monotonic() + 60
+        while address in client.scheduler_info()["workers"]:
+            assert time.monotonic() < deadline, "the scheduler never noticed the dead worker"
+            time.sleep(0.05)
+        assert pool.submit(abs, data).result(timeout=60) == 42
 
 def test_negative_retries_are_an_input_error(tmp_path, capsys):
     from truckcool.cli.main import main

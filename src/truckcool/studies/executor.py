@@ -314,8 +314,10 @@ class DaskPool:
         self.description = f"Dask cluster at {address} ({n} workers)"
 
     def share(self, obj: Any) -> Any:
-        # one copy on the cluster, referenced by every task that needs it
-        return self._client.scatter(obj, broadcast=False, hash=False)
+        # a copy on every worker, referenced by every task that needs it: with one copy only,
+        # losing its worker would lose the input of every scenario not yet run (Dask cannot
+        # recompute scattered data)
+        return self._client.scatter(obj, broadcast=True, hash=False)
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
         # pure=False: two scenarios are never the same computation to Dask's cache; the
@@ -332,10 +334,16 @@ class DaskPool:
 
     def crash(self, exc: BaseException) -> str | None:
         """``KilledWorker``: the scheduler saw the task's workers die more often than its
-        ``distributed.scheduler.allowed-failures`` (it reran the task that often itself)."""
+        ``distributed.scheduler.allowed-failures`` (it reran the task that often itself).
+        A cancelled future the runner did not cancel: the cluster lost data the task needed
+        with a dead worker (its input, or its finished result before it was fetched)."""
         from distributed import KilledWorker
 
-        return "Dask KilledWorker" if isinstance(exc, KilledWorker) else None
+        if isinstance(exc, KilledWorker):
+            return "Dask KilledWorker"
+        if isinstance(exc, cf.CancelledError):
+            return "Dask lost the task's data"
+        return None
 
 
 def default_jobs() -> int:

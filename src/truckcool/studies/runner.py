@@ -165,7 +165,10 @@ def _drain(pool, tasks: list[Task], inputs: dict[str, ScenarioInputs], store: St
                         died.append(how)
                         if len(died) <= retry_crashed:
                             run.retried.append(sid)
-                            pending[pool.submit(execute, task, shared[task.scenario.cycle])] = task
+                            cycle = task.scenario.cycle
+                            # shared afresh: the copies may have died with the workers
+                            shared[cycle] = pool.share(inputs[cycle])
+                            pending[pool.submit(execute, task, shared[cycle])] = task
                             advance(f"{sid} retried: worker died ({how})", step=0)
                             continue
                         exc = WorkerDied(", ".join(dict.fromkeys(died)), times=len(died))
