@@ -183,8 +183,6 @@ class ProcessPool:
         self._jobs = jobs
         self._workers: list[_Worker] = []
         self._queue: deque[tuple[cf.Future, Callable[..., Any], tuple]] = deque()
-        self.deaths: list[str] = []
-        """How each worker process that died while running a task ended (``SIGKILL``...)."""
         self.description = f"{jobs} local processes"
 
     def share(self, obj: Any) -> Any:
@@ -260,7 +258,6 @@ class ProcessPool:
         if worker.process.is_alive() and not worker.conn.closed:
             return  # woken without a reply (cannot happen with one task per worker)
         how = self._retire(worker)
-        self.deaths.append(how)
         fut.set_exception(WorkerDied(how))
 
     def as_completed(self, futures: Iterable[cf.Future]) -> Iterator[cf.Future]:
