@@ -160,6 +160,8 @@ def test_a_failing_compile_warns_once_per_function_and_uses_the_vm(tmp_path, mon
     assert _compile_recording(fun)[1] == []  # once per function name
     assert len(_compile_recording(_probe("fail_probe_2", 1.5))[1]) == 1  # another name warns
     assert not list((tmp_path / "cache").glob("*.so"))
+    assert codegen.clear_cache() == (0, 0)  # and its lock files go with a clear
+    assert list((tmp_path / "cache").iterdir()) == []
 
 
 def test_cc_false_warns_with_the_exit_status(tmp_path, monkeypatch):

@@ -342,6 +342,7 @@ def _libraries(root: Path) -> list[tuple[float, int, Path]]:
 
 
 def _remove_stale_staging(root: Path) -> None:
+    """Remove staging files of compiles killed long ago and lock files of failed compiles."""
     now = time.time()
     for p in root.glob(".*.so.tmp"):
         try:
@@ -349,6 +350,10 @@ def _remove_stale_staging(root: Path) -> None:
                 p.unlink()
         except FileNotFoundError:
             pass
+    for lock in [*root.glob("*.use"), *root.glob("*.lock")]:
+        lib = lock.with_suffix(".so")
+        if not lib.exists():
+            _remove_if_unused(lib)  # only if no process is building or using it
 
 
 def evict(limit_bytes: int) -> list[Path]:
