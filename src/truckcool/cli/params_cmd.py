@@ -36,7 +36,7 @@ def params_command(config, as_toml, sections):
                                                 "--config); every key is optional"), nl=False)
         return
     rows = []
-    for name, sec in SECTIONS.items():
+    for name in SECTIONS:
         if sections and name not in sections:
             continue
         rows += [(name, *r) for r in _rows(getattr(cfg, name))]
