@@ -269,3 +269,27 @@ def test_full_campaign_noisy_meets_paper_criteria(seed):
     for sig, windows in rep.validation.metrics.items():
         v = windows["validation"]
         assert v["r2"] > 0.9 and v["nrmse_pct"] < 10, (seed, sig, v)
+
+
+def test_intervals_respect_the_physics_of_each_parameter():
+    from truckcool.identification.estimation import interval95
+
+    lo, hi = interval95(2.5, 10.0, True)  # a mass with a huge standard deviation
+    assert lo > 0 and hi > 2.5 and lo * hi == pytest.approx(2.5**2)  # symmetric on log scale
+    assert interval95(0.5, 2.0, False, (0.0, 10.0)) == (0.0, pytest.approx(4.42))
+    assert interval95(1.0, 0.01, False) == pytest.approx((1.0 - 0.0196, 1.0 + 0.0196))
+
+
+def test_identify_prints_its_tables_on_stdout_with_reasons(tmp_path, capsys):
+    from truckcool.cli.main import main
+
+    assert main(["identify", "--synthetic", "--hours", "1", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "Table 4 parameters" in out and "validation metrics" in out
+    assert "identifiable: the data fix the parameter" in out
+    assert "campaign.csv" in out and "reuse with --data" in out
+    import json
+
+    params = json.loads((tmp_path / "parameters.json").read_text())["parameters"]
+    for name in ("m_oil_kg", "r_m_oil_k_per_w", "r_aux_cl_k_per_w"):
+        assert params[name]["ci95"][0] > 0  # no negative masses or resistances

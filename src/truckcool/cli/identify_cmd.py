@@ -6,8 +6,9 @@
 
 Writes ``parameters.json``, ``metrics.json``, ``validation.png`` and ``params.toml`` (loadable
 with ``truckcool.params.load_params``) into ``--out``, each atomically; with ``--synthetic``
-also the generated ``campaign.csv``. ``--json`` prints a summary as JSON on stdout; progress
-and tables go to stderr.
+also ``campaign.csv``, the virtual bench's measurements in the campaign format (the file the
+fit read back: rerun it, or edit it, with ``--data``). Tables go to stdout (``--json``: a JSON
+summary instead); progress to stderr.
 """
 
 from __future__ import annotations
@@ -100,21 +101,50 @@ def identify(data, synthetic, seed, hours, noise_free, maps, map_file, split_min
                                        "message": report.fit.message,
                                        "wall_s": report.fit.wall_s}}))
         return
-    console.print(_parameter_table(report))
-    console.print(_metrics_table(report))
-    console.print(f"fit: {report.fit.nfev} evaluations, {report.fit.wall_s:.1f} s, "
-                  f"{report.fit.message}")
-    for path in files.values():
-        console.print(f"wrote {path}")
+    out = Console(width=max(Console().width, 140))  # stdout; wide enough for the reasons
+    out.print(_parameter_table(report))
+    out.print("identifiable: the data fix the parameter to within +-10 % (95 % interval). A "
+              "fit can match the temperatures (R2 0.99) while single parameters are not fixed: "
+              "one compensates another (correlated) or barely acts on the measured "
+              "temperatures (flat). Intervals of positive parameters are on the log scale.",
+              soft_wrap=False)
+    out.print(_metrics_table(report))
+    out.print(f"fit: {report.fit.nfev} evaluations, {report.fit.wall_s:.1f} s, "
+              f"{report.fit.message}")
+    if synthetic:
+        files = {"campaign": out_dir / "campaign.csv", **files}
+    for name, path in files.items():
+        out.print(f"wrote {path}" + ("  (the virtual bench's measurements; reuse with --data)"
+                                     if name == "campaign" else ""))
+
+
+def _long_name(name: str) -> str:
+    from truckcool.params import CircuitParams
+
+    info = CircuitParams.model_fields.get(name)
+    if info is None:  # a sensor offset
+        return f"offset of the {name.removeprefix('offset_').removesuffix('_k')} sensor"
+    return (info.description or name).split(" (")[0].rstrip(".")
+
+
+def _why(e) -> str:
+    """The verdict's reason in a few words: ``correlated: |r| 0.995 with b1_phx``."""
+    kind = e.reason.split(":")[0] if not e.identifiable else "within +-10 %"
+    partner = e.reason.split("max |r| ")[-1].rstrip(")").split(" (")
+    if len(partner) != 2:
+        return kind
+    return f"{kind}: |r| {partner[0]} with {partner[1]}"
 
 
 def _parameter_table(report) -> Table:
     t = Table(title="Table 4 parameters")
-    for col in ("parameter", "initial", "final", "95 % CI", "identifiable"):
-        t.add_column(col)
+    for col in ("parameter", "meaning", "unit", "initial", "final", "95 % interval",
+                "identifiable", "why"):
+        t.add_column(col, overflow="fold")
     for e in report.fit.estimates:
-        t.add_row(e.name, f"{e.initial:.5g}", f"{e.final:.5g}",
-                  f"{e.ci95[0]:.4g} .. {e.ci95[1]:.4g}", "yes" if e.identifiable else "no")
+        t.add_row(e.name, _long_name(e.name), e.unit, f"{e.initial:.5g}", f"{e.final:.5g}",
+                  f"{e.ci95[0]:.4g} .. {e.ci95[1]:.4g}", "yes" if e.identifiable else "no",
+                  _why(e))
     return t
 
 

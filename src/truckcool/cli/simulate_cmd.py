@@ -51,7 +51,7 @@ def _print_summary(summary: dict, out: Path) -> None:
         for key, label in (("t_m_c", "T_M"), ("t_oil_c", "T_oil"), ("t_aux_c", "T_aux"),
                            ("t_cl1_c", "T_cl1")):
             late = summary[f"est_max_err_{key}"]
-            rows.append((f"{label} estimate RMSE / max after "
+            rows.append((f"{label} estimate error: RMSE over the run / max after "
                          f"{summary['est_settle_time_s']:g} s",
                          f"{summary[f'est_rmse_{key}']:.3f} / "
                          + (f"{late:.3f} K" if late is not None else "- (run too short)")))

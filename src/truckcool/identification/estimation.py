@@ -227,18 +227,35 @@ def _estimates(parameters: tuple[EstimatedParameter, ...], start_phys: np.ndarra
     """One :class:`ParameterEstimate` per unknown (the parameters, then the offsets), physical
     units: ``final`` the solution, ``scale`` the parameters' normalisation."""
     n_p = len(parameters)
-    rows = [(p.name, p.unit, float(start_phys[i]), p.lower, p.upper)
+    rows = [(p.name, p.unit, float(start_phys[i]), p.lower, p.upper, p.strictly_positive)
             for i, p in enumerate(parameters)]
-    rows += [(name, "K", 0.0, -bound_b, bound_b) for name in OFFSET_NAMES[:n_b]]
+    rows += [(name, "K", 0.0, -bound_b, bound_b, False) for name in OFFSET_NAMES[:n_b]]
     estimates = []
-    for i, (name, unit, initial, lo, hi) in enumerate(rows):
+    for i, (name, unit, initial, lo, hi, positive) in enumerate(rows):
         std = float(unc.std[i] * (scale[i] if i < n_p else 1.0))
         ok, reason = unc.verdicts[i]
         estimates.append(ParameterEstimate(
             name=name, unit=unit, initial=initial, final=float(final[i]), lower=lo, upper=hi,
-            std=std, ci95=(float(final[i] - Z95 * std), float(final[i] + Z95 * std)),
+            std=std, ci95=interval95(float(final[i]), std, positive, (lo, hi)),
             identifiable=ok, reason=reason))
     return estimates
+
+
+def interval95(value: float, std: float, positive: bool,
+               bounds: tuple[float, float] = (-np.inf, np.inf)) -> tuple[float, float]:
+    """95 % interval of an estimate, within the parameter's physical ``bounds``.
+
+    On the log scale for a strictly positive parameter (``value exp(+-1.96 std / value)``,
+    the delta method on ``ln value``: never below zero, as a mass or a resistance cannot be);
+    else ``value +- 1.96 std`` clipped to the bounds (an exponent or a heat-transfer
+    coefficient is not negative either).
+    """
+    if positive and value > 0:
+        with np.errstate(over="ignore"):
+            factor = float(np.exp(Z95 * std / value))
+        return (value / factor, value * factor)
+    lo, hi = bounds
+    return (max(value - Z95 * std, lo), min(value + Z95 * std, hi))
 
 
 def offset_map(campaign: Campaign) -> np.ndarray:

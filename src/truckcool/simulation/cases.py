@@ -71,7 +71,8 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
              duration_s: float | None = None, keep_timeseries: bool = False,
              progress=None, estimator: str | None = None, sensor_noise_k: float | None = None,
              seed: int = 0, config: RunConfig | None = None,
-             forecast: dict[str, Any] | None = None) -> CaseResult:
+             forecast: dict[str, Any] | None = None,
+             disturbances: str | Path | pd.DataFrame | None = None) -> CaseResult:
     """Build the disturbances of ``cycle`` at ``ambient_c`` and run ``controller`` on them.
 
     Parameters
@@ -107,6 +108,10 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         builds it from the shipped file content and the scenario's overrides).
     forecast : dict, optional
         ``[forecast]`` settings over the config's (``{"kind": "noisy", "error": 0.1}``).
+    disturbances : path or DataFrame, optional
+        Measured or logged 1 Hz disturbances to run on instead of the cycle's
+        (:func:`truckcool.simulation.disturbance_file.read_disturbances`); ``cycle`` is then
+        ignored and ``ambient_c`` fills a missing ``t_amb_c`` column (None: the file's).
     """
     t0 = time.perf_counter()
     if config is None:
@@ -120,9 +125,17 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
     ctrl = make_controller(controller, config)
     est = make_estimator(estimator, config.controller_params, sensor_noise_k=sensor_noise_k,
                          settings=config.estimator)
-    from truckcool.vehicle import build_disturbances
-    dist = build_disturbances(cycle, float(ambient_c), cycles_dir=cycles_dir,
-                              vehicle_params=config.vehicle)
+    if disturbances is None:
+        from truckcool.vehicle import build_disturbances
+
+        dist = build_disturbances(cycle, float(ambient_c), cycles_dir=cycles_dir,
+                                  vehicle_params=config.vehicle)
+    elif isinstance(disturbances, pd.DataFrame):
+        dist = disturbances
+    else:
+        from truckcool.simulation.disturbance_file import read_disturbances
+
+        dist = read_disturbances(disturbances, None if ambient_c is None else float(ambient_c))
     if duration_s is not None:
         if duration_s < 2:
             raise InputError(f"duration must be at least 2 s, got {duration_s}")
