@@ -19,7 +19,15 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from truckcool.cli.outputs import (
+    identify_identity,
+    no_html_option,
+    overwrite_option,
+    prepare_identify,
+    write_html,
+)
 from truckcool.errors import InputError
+from truckcool.provenance import write_run_json
 
 
 @click.command("identify")
@@ -43,8 +51,10 @@ from truckcool.errors import InputError
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Output directory.")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary on stdout.")
+@overwrite_option
+@no_html_option
 def identify(data, synthetic, seed, hours, noise_free, maps, map_file, split_min,
-             estimate_offsets, out_dir, as_json) -> None:
+             estimate_offsets, out_dir, as_json, overwrite, no_html) -> None:
     """Identify the MT-circuit parameters from bench data and validate on held-out data."""
     from truckcool.fileio import json_text
     from truckcool.identification import (
@@ -68,6 +78,15 @@ def identify(data, synthetic, seed, hours, noise_free, maps, map_file, split_min
         raise InputError("--map/--map-file apply to --data files only")
     if not hours > 0:
         raise InputError(f"--hours must be > 0, got {hours}")
+    mapping = {}
+    if map_file:
+        mapping.update(load_mapping(map_file))
+    if maps:
+        mapping.update(parse_mapping(list(maps)))
+    fit_settings = FitSettings(estimate_offsets=estimate_offsets)
+    record = prepare_identify(out_dir, identify_identity(
+        data=data, synthetic=synthetic, seed=seed, hours=hours, noise_free=noise_free,
+        mapping=mapping, split_min=split_min, fit_settings=fit_settings), overwrite)
     console = Console(stderr=True)
     if synthetic:
         settings = BenchSettings(duration_h=hours)
@@ -82,18 +101,12 @@ def identify(data, synthetic, seed, hours, noise_free, maps, map_file, split_min
         note = f"virtual test bench, seed {seed}, truth = Appendix A"
         truth = CircuitParams()
     else:
-        mapping = {}
-        if map_file:
-            mapping.update(load_mapping(map_file))
-        if maps:
-            mapping.update(parse_mapping(list(maps)))
         campaign = read_campaign(data, mapping)
         split = 280.0 if split_min is None else split_min
         note = ""
         truth = None
 
     split_index(campaign, split)  # refuse a bad split before any work starts
-    fit_settings = FitSettings(estimate_offsets=estimate_offsets)
     with Progress(TextColumn("[bold]fit[/] eval"), BarColumn(), MofNCompleteColumn(),
                   TextColumn("best cost {task.fields[cost]:.4g} K^2"), TimeElapsedColumn(),
                   console=console, transient=as_json) as bar:
@@ -104,6 +117,10 @@ def identify(data, synthetic, seed, hours, noise_free, maps, map_file, split_min
                 task, completed=k, cost=min(cost, bar.tasks[0].fields["cost"]) if k > 1 else cost))
         bar.update(task, total=bar.tasks[0].completed)
     files = write_outputs(report, out_dir)
+    files["run"] = write_run_json(out_dir, record)
+    html = write_html(out_dir, not no_html)
+    if html:
+        files["report"] = html
 
     if as_json:
         click.echo(json_text({"files": {k: str(v) for k, v in files.items()},
@@ -132,7 +149,12 @@ def _parameter_table(report) -> Table:
 
 
 def _metrics_table(report) -> Table:
-    t = Table(title="validation metrics (paper Table 5: R2 0.91/0.93/0.93, NRMSE 6.19/5.75/6.03 %)")
+    from truckcool.report.paper import VALIDATION_TABLE
+
+    ref = [VALIDATION_TABLE[k] for k in ("t_cl1", "t_m", "t_oil")]
+    t = Table(title=f"validation metrics (paper Table 5: R2 "
+                    f"{'/'.join(f'{r.r2:.2f}' for r in ref)}, NRMSE "
+                    f"{'/'.join(f'{r.nrmse_pct:.2f}' for r in ref)} %)")
     for col in ("signal", "window", "R2", "RMSE / K", "NRMSE / %"):
         t.add_column(col)
     for sig, windows in report.metrics_json().items():

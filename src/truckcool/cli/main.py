@@ -34,6 +34,9 @@ def _register() -> None:
     from truckcool.cli import identify_cmd
 
     cli.add_command(identify_cmd.identify)
+    from truckcool.cli import report_cmd
+
+    cli.add_command(report_cmd.report)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -11,9 +11,18 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
+from truckcool.cli.outputs import (
+    finish_simulate,
+    no_html_option,
+    overwrite_option,
+    prepare_simulate,
+    write_html,
+)
 from truckcool.estimation import ESTIMATOR_KINDS
 from truckcool.fileio import atomic_path, json_text
-from truckcool.simulation import CONTROLLER_KINDS, run_case
+from truckcool.provenance import RUN_JSON
+from truckcool.simulation import CONTROLLER_KINDS, load_run_config, run_case
+from truckcool.simulation.cases import with_forecast
 
 
 def _write_atomic(path: Path, write) -> None:
@@ -21,9 +30,9 @@ def _write_atomic(path: Path, write) -> None:
         write(tmp)
 
 
-def _print_summary(summary: dict, out: Path) -> None:
+def _print_summary(summary: dict, out: Path, html: bool = True) -> None:
     console = Console(stderr=False)
-    table = Table(title=f"{summary['cycle']} at {summary['ambient_c']:g} degC, "
+    table = Table(title=f"{summary['cycle']} at {summary['ambient_c']:g} \N{DEGREE SIGN}C, "
                         f"controller {summary['controller']}", show_header=True)
     table.add_column("metric")
     table.add_column("value", justify="right")
@@ -59,9 +68,10 @@ def _print_summary(summary: dict, out: Path) -> None:
     for r in rows:
         table.add_row(*r)
     console.print(table)
-    console.print(f"wrote {out}/timeseries.parquet, summary.json, t_cl1.png, actuators.png, "
-                  f"cooling_power.png" + (", estimates.parquet" if summary.get("estimator")
-                                          else ""))
+    console.print(f"wrote {out}/timeseries.parquet, summary.json, run.json, t_cl1.png, "
+                  f"actuators.png, cooling_power.png"
+                  + (", estimates.parquet" if summary.get("estimator") else "")
+                  + (", report.html" if html else ""))
 
 
 def _forecast_table(kind: str | None, error: float | None) -> dict | None:
@@ -118,12 +128,23 @@ def _forecast_table(kind: str | None, error: float | None) -> dict | None:
 @click.option("--forecast-error", type=float,
               help="noisy: 1-sigma relative error at 120 s ahead (0.3 = 30 %; ambient 10 K x "
                    "this) [default 0.3].")
+@overwrite_option
+@no_html_option
 def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, as_json,
-             estimator, sensor_noise_k, seed, forecast_kind, forecast_error):
-    """Run one controller over one cycle at one ambient temperature."""
+             estimator, sensor_noise_k, seed, forecast_kind, forecast_error, overwrite, no_html):
+    """Run one controller over one cycle at one ambient temperature.
+
+    The default --out is out/<cycle>-<ambient>C-<controller>, with a short hash of the
+    configuration appended when the run differs from the default one (see run.json). A folder
+    made with another configuration is refused unless --overwrite.
+    """
     name = Path(cycle).stem if os.sep in cycle or cycle.endswith((".vdri", ".csv")) else cycle
-    out = out or Path("out") / (f"{name}-{ambient_c:g}C-{controller}"
-                                + (f"-{estimator}" if estimator != "none" else ""))
+    run_config = with_forecast(load_run_config(config),
+                               _forecast_table(forecast_kind, forecast_error))
+    out, record = prepare_simulate(cycle, name, ambient_c, controller, run_config, out,
+                                   overwrite, cycles_dir=cycles_dir, duration_s=duration_s,
+                                   estimator=estimator, sensor_noise_k=sensor_noise_k,
+                                   seed=seed)
     progress = Progress(TextColumn("[bold]simulating"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
                         TimeRemainingColumn(), transient=True, console=Console(stderr=True),
                         disable=not sys.stderr.isatty())
@@ -133,21 +154,25 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
         def report(done, total):
             progress.update(task, completed=done, total=total)
 
-        case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir, params_file=config,
+        case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir, config=run_config,
                         duration_s=duration_s, keep_timeseries=True, progress=report,
-                        estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed,
-                        forecast=_forecast_table(forecast_kind, forecast_error))
+                        estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed)
     out.mkdir(parents=True, exist_ok=True)
-    summary = case.summary
+    summary = {**case.summary, "provenance": RUN_JSON}
+    written = ["timeseries.parquet", "summary.json", "t_cl1.png", "actuators.png",
+               "cooling_power.png"]
     _write_atomic(out / "timeseries.parquet", lambda p: case.timeseries.to_parquet(p, index=False))
-    case.result.plot(out)
+    case.result.plot(out, config=run_config)
     if case.estimator is not None and hasattr(case.estimator, "to_pandas"):
         frame = case.estimator.to_pandas()
         _write_atomic(out / "estimates.parquet", lambda p: frame.to_parquet(p, index=False))
+        written.append("estimates.parquet")
     # strict JSON: an undefined figure (e_CS of a run without distance) is null, not NaN
     text = json_text(summary)
+    finish_simulate(out, record, written + ([] if no_html else ["report.html"]))
     _write_atomic(out / "summary.json", lambda p: Path(p).write_text(text))
+    write_html(out, not no_html)
     if as_json:
         click.echo(text)
     else:
-        _print_summary(summary, out)
+        _print_summary(summary, out, html=not no_html)

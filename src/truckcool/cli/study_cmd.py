@@ -16,7 +16,9 @@ import click
 from rich.console import Console
 
 from truckcool.cli.options import cycles_dir_option
+from truckcool.cli.outputs import no_html_option, overwrite_option, prepare_study, write_html
 from truckcool.errors import InputError
+from truckcool.provenance import write_run_json
 from truckcool.report import build_report
 from truckcool.studies import (
     PAPER_AMBIENTS_C,
@@ -78,6 +80,8 @@ def _execution_options(fn: Callable) -> Callable:
         cycles_dir_option,
         click.option("--no-figures", is_flag=True, help="Skip drawing figures."),
         click.option("--no-progress", is_flag=True, help="No progress bar."),
+        overwrite_option,
+        no_html_option,
     ]
     return functools.reduce(lambda f, o: o(f), reversed(opts), fn)
 
@@ -95,19 +99,22 @@ def _run(kind: str, scenarios, opts: dict, manifest_extra: dict | None = None) -
     _check_kind(out, kind)
     if opts["duration_s"] is not None and opts["duration_s"] < 2:
         raise InputError(f"--duration {opts['duration_s']:g}: need at least 2 s")
+    record = prepare_study(kind, scenarios, opts)
     console = Console(stderr=True)
+    write_run_json(out, record)
     run = run_study(kind, scenarios, out,
                     files=StudyFiles(params_file=opts["config"], cycles_dir=opts["cycles_dir"]),
                     execution=ExecutionConfig(jobs=opts["jobs"], scheduler=opts["scheduler"]),
                     progress=not opts["no_progress"], console=console,
                     manifest_extra=manifest_extra)
     files = build_report(out, figures=not opts["no_figures"])
+    html = write_html(out, not opts["no_html"])
     click.echo(files.tables_md.read_text())
     where = f" on {run.pool}" if run.pool else ""
     console.print(f"{kind}: {len(run.computed)} computed{where}, {len(run.skipped)} already "
                   f"done, {len(run.failed)} failed; wrote {files.results_csv}, "
-                  f"{files.tables_md}" + "".join(f", {p}" for p in files.figures),
-                  soft_wrap=True)
+                  f"{files.tables_md}" + "".join(f", {p}" for p in files.figures)
+                  + (f", {html}" if html else ""), soft_wrap=True)
     if run.failed:
         raise click.ClickException(f"{len(run.failed)} of {len(scenarios)} scenarios failed "
                                    f"(errors in {files.results_csv}); rerun to retry them")
@@ -178,13 +185,16 @@ def weights(cycle, ambient_c, baselines, **opts):
 @study.command(short_help="Rebuild tables and figures of a study directory.")
 @click.argument("out", type=click.Path(file_okay=False, exists=True, path_type=Path))
 @click.option("--no-figures", is_flag=True, help="Skip drawing figures.")
-def report(out, no_figures):
-    """Rebuild results.csv, tables.md and figures of the study in OUT (no simulation)."""
+@no_html_option
+def report(out, no_figures, no_html):
+    """Rebuild results.csv, tables.md, figures and report.html of the study in OUT."""
     files = build_report(out, figures=not no_figures)
+    html = write_html(out, not no_html)
     click.echo(files.tables_md.read_text())
     Console(stderr=True).print(f"{files.n_ok} ok, {files.n_failed} failed, {files.n_missing} "
                                f"not run; wrote {files.results_csv}, {files.tables_md}"
-                               + "".join(f", {p}" for p in files.figures), soft_wrap=True)
+                               + "".join(f", {p}" for p in files.figures)
+                               + (f", {html}" if html else ""), soft_wrap=True)
 
 
 def register(cli: click.Group) -> None:

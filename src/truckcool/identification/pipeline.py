@@ -9,7 +9,8 @@ the validation window. Outputs of :func:`write_outputs` in a directory:
 * ``metrics.json``: ``{signal: {window: {rmse_c, nrmse_pct, r2}}}`` for ``t_cl1``, ``t_m``,
   ``t_oil`` and ``identification``, ``validation``.
 * ``validation.png``: measured vs simulated, both windows marked (Fig. 9).
-* ``params.toml``: every parameter with the fitted values, for ``truckcool.params.load_params``.
+* ``params.toml``: every parameter with the fitted values, for ``truckcool.params.load_params``;
+* ``validation.csv``: the measured and simulated signals of both windows (for reports).
 """
 
 from __future__ import annotations
@@ -21,13 +22,19 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from truckcool.errors import InputError
 from truckcool.fileio import write_json, write_text
 from truckcool.identification.dataformat import Campaign
-from truckcool.identification.estimation import FitResult, FitSettings, fit_parameters
+from truckcool.identification.estimation import SIGNALS, FitResult, FitSettings, fit_parameters
 from truckcool.identification.parameters import TABLE4_PARAMETERS
-from truckcool.identification.validation import ValidationResult, plot_validation, validate
+from truckcool.identification.validation import (
+    WINDOWS,
+    ValidationResult,
+    plot_validation,
+    validate,
+)
 from truckcool.params import CircuitParams, Params, params_to_toml
 
 SPLIT_MIN = 280.0
@@ -106,13 +113,27 @@ def identify_and_validate(campaign: Campaign, *, split_min: float = SPLIT_MIN,
                                 settings=settings, provenance=provenance)
 
 
+def validation_frame(result: ValidationResult) -> pd.DataFrame:
+    """The validation run as a table: ``t_s``, ``window`` and per signal (``t_cl1``, ``t_m``,
+    ``t_oil``) ``<signal>_measured_c`` and ``<signal>_simulated_c``."""
+    data: dict = {"t_s": result.t_s,
+                  "window": np.where(np.arange(len(result.t_s)) < result.split_index,
+                                     WINDOWS[0], WINDOWS[1])}
+    for i, sig in enumerate(SIGNALS):
+        data[f"{sig}_measured_c"] = result.measured[:, i]
+        data[f"{sig}_simulated_c"] = result.simulated[:, i]
+    return pd.DataFrame(data)
+
+
 def write_outputs(report: IdentificationReport, out_dir: str | Path) -> dict[str, Path]:
-    """Write the four result files into ``out_dir`` (each atomically)."""
+    """Write the five result files into ``out_dir`` (each atomically)."""
     out = Path(out_dir)
     files = {"parameters": out / "parameters.json", "metrics": out / "metrics.json",
-             "plot": out / "validation.png", "params_toml": out / "params.toml"}
+             "plot": out / "validation.png", "params_toml": out / "params.toml",
+             "validation_csv": out / "validation.csv"}
     write_json(files["parameters"], report.parameters_json())
     write_json(files["metrics"], report.metrics_json())
+    write_text(files["validation_csv"], validation_frame(report.validation).to_csv(index=False))
     plot_validation(report.validation, files["plot"],
                     title=f"{Path(report.campaign.source).name}: identified on t <= "
                           f"{report.campaign.t_s[report.split_index - 1] / 60:.0f} min")

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from truckcool.provenance import recorded_config
 from truckcool.report.figures import energy_vs_compute, tcl1_over_distance
 from truckcool.report.tables import (
     compare_markdown,
@@ -76,9 +77,11 @@ def build_report(out_dir: Path, *, figures: bool = True) -> ReportFiles:
     if figures and not df.empty:
         fig_dir = store.root / "figures"
         if kind == "compare":
+            config = recorded_config(store.root)  # the guides' reference and switch points
             for cycle in cycles:
                 p = tcl1_over_distance(records, cycle, ambients, controllers,
-                                       store.read_timeseries, fig_dir / f"tcl1_{cycle}.png")
+                                       store.read_timeseries, fig_dir / f"tcl1_{cycle}.png",
+                                       config=config)
                 if p:
                     files.figures.append(p)
         elif kind == "horizons":

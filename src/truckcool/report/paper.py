@@ -100,3 +100,16 @@ WEIGHT_BASELINES_KWH_PER_KM = {"pi": 0.03640, "rb": 0.03532}
 def reduction_pct(e_base: float, e_nmpc: float) -> float:
     """Energy reduction of NMPC against a baseline, % (paper Tables 12, 14, 16)."""
     return 100.0 * (e_base - e_nmpc) / e_base
+
+
+@dataclass(frozen=True)
+class ValidationRow:
+    """One signal of Table 5: R^2 and NRMSE (%) of the identified model on validation data."""
+
+    r2: float
+    nrmse_pct: float
+
+
+VALIDATION_TABLE = {"t_cl1": ValidationRow(0.91, 6.19), "t_m": ValidationRow(0.93, 5.75),
+                    "t_oil": ValidationRow(0.93, 6.03)}
+"""Table 5 (SPEC 5): validation metrics per signal of the identification's campaign."""

@@ -29,7 +29,7 @@ from truckcool.simulation.loop import simulate
 from truckcool.simulation.result import SimulationResult
 
 __all__ = ["CONTROLLER_KINDS", "CaseResult", "RunConfig", "SimulationSettings",
-           "load_run_config", "make_controller", "run_case"]
+           "load_run_config", "make_controller", "run_case", "with_forecast"]
 
 
 def make_controller(kind: str, config: RunConfig | None = None) -> Controller:
@@ -64,6 +64,16 @@ class CaseResult:
     result: SimulationResult
     estimator: Estimator | None = None
     """The run's state estimator (its ``history`` / ``to_pandas()``), None without one."""
+
+
+def with_forecast(config: RunConfig, forecast: dict[str, Any] | None) -> RunConfig:
+    """``config`` with the ``[forecast]`` settings ``forecast`` over its own (the CLI's
+    ``--forecast`` / ``--forecast-error``); ``config`` itself when ``forecast`` is empty."""
+    if not forecast:
+        return config
+    return replace(config, forecast=validate_section(
+        ForecastSettings, {**config.forecast.model_dump(), **forecast}, source="--forecast",
+        section="forecast"))
 
 
 def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
@@ -113,10 +123,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         config = load_run_config(params_file, nmpc_overrides=nmpc)
     elif params_file is not None or nmpc:
         raise ValueError("give either config or params_file/nmpc, not both")
-    if forecast:
-        config = replace(config, forecast=validate_section(
-            ForecastSettings, {**config.forecast.model_dump(), **forecast}, source="--forecast",
-            section="forecast"))
+    config = with_forecast(config, forecast)
     ctrl = make_controller(controller, config)
     est = make_estimator(estimator, config.controller_params, sensor_noise_k=sensor_noise_k,
                          settings=config.estimator)

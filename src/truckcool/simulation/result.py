@@ -31,6 +31,16 @@ SUMMARY_KEYS = (
 """Stable summary keys (later tooling reads them); controller diagnostics are appended."""
 
 
+def cumulative_energy_kwh(t_s: np.ndarray, p_w: np.ndarray) -> np.ndarray:
+    """Energy spent up to each instant, kWh, of a power held over each interval.
+
+    ``p_w[i]`` holds from ``t_s[i]`` to ``t_s[i + 1]``, so the value at ``t_s[i]`` is the sum of
+    the intervals before it: 0 at the first instant, the run's energy at the last.
+    """
+    steps = np.asarray(p_w, float)[:-1] * np.diff(np.asarray(t_s, float))
+    return np.concatenate(([0.0], np.cumsum(steps))) / J_PER_KWH
+
+
 def limits_held(maxima_c: dict[str, float]) -> dict[str, bool]:
     """Per component, whether its maximum respected its limit (T_cl1 <= 60, others <)."""
     out = {}
@@ -79,9 +89,8 @@ class SimulationResult:
 
     def energies_kwh(self) -> tuple[float, float]:
         """(E_pump, E_fan) in kWh: the exact integral of the piecewise-constant powers."""
-        dt = np.diff(self.t_s)
-        return (float(np.sum(self.p_pump_w[:-1] * dt)) / J_PER_KWH,
-                float(np.sum(self.p_fan_w[:-1] * dt)) / J_PER_KWH)
+        return (float(cumulative_energy_kwh(self.t_s, self.p_pump_w)[-1]),
+                float(cumulative_energy_kwh(self.t_s, self.p_fan_w)[-1]))
 
     @property
     def summary(self) -> dict[str, Any]:
@@ -124,17 +133,23 @@ class SimulationResult:
         return out
 
     def to_pandas(self) -> pd.DataFrame:
-        """One row per second: time, distance, states, inputs, actuator powers, heat flows."""
+        """One row per second: time, distance, states, inputs, actuator powers, the energy spent
+        so far (``e_cs_cum_kwh``), heat flows."""
         data: dict[str, Any] = {"t_s": self.t_s, "s_m": self.s_m}
         data.update({n: self.states_c[:, i] for i, n in enumerate(STATE_NAMES)})
         data.update({n: self.inputs[:, i] for i, n in enumerate(INPUT_NAMES)})
         data["p_fan_w"] = self.p_fan_w
         data["p_pump_w"] = self.p_pump_w
+        data["e_cs_cum_kwh"] = cumulative_energy_kwh(self.t_s, self.p_fan_w + self.p_pump_w)
         data.update({n: self.flows[n] for n in HEAT_FLOW_NAMES})
         return pd.DataFrame(data)
 
-    def plot(self, out_dir, *, t_ref_c: float = 48.0) -> list:
-        """Write the standard figures to ``out_dir``; returns their paths (see .plots)."""
+    def plot(self, out_dir, *, config=None) -> list:
+        """Write the standard figures to ``out_dir``; returns their paths (see .plots).
+
+        ``config`` is the run's :class:`~truckcool.simulation.config.RunConfig` (the guide
+        lines of T_cl1 follow its controller tables; default: the package defaults).
+        """
         from truckcool.simulation.plots import plot_result
 
-        return plot_result(self, out_dir, t_ref_c=t_ref_c)
+        return plot_result(self, out_dir, config=config)

@@ -24,8 +24,11 @@ from truckcool.cycles.library import CYCLE_NAMES
 from truckcool.studies.scenario import Scenario, ScenarioInputs
 
 TIMESERIES_COLUMNS = ("t_s", "s_m", "t_cl1_c", "t_cl2_c", "t_aux_c", "t_m_c", "t_oil_c",
-                      "n_fan_rpm", "n_pump_rpm")
-"""Columns kept from a run's time series (those present), enough to redraw Figs. 12-14."""
+                      "n_fan_rpm", "n_pump_rpm", "v_kmh", "q_loss_m_w", "q_loss_aux_w",
+                      "p_fan_w", "p_pump_w", "e_cs_cum_kwh")
+"""Columns kept from a run's time series (those present): enough to redraw Figs. 12-14 and the
+HTML report (speed, heat load, actuator powers). ``e_cs_cum_kwh`` is integrated at 1 Hz before
+decimation, so its last row is the run's E_CS however coarsely the powers are kept."""
 
 MAX_TIMESERIES_ROWS = 4000
 """Decimation target: ~4000 points draw a 9.7 h cycle without visible aliasing of T_cl1."""

@@ -1,0 +1,135 @@
+"""What every output-writing command does around its run: ``run.json``, the overwrite guard,
+the default ``simulate`` folder name and the HTML report.
+
+The commands (``simulate``, ``compare``, ``study horizons|weights``, ``identify``) call these
+helpers so the options ``--overwrite`` / ``--no-html`` mean the same everywhere; what
+``run.json`` holds and when a folder is refused is defined in :mod:`truckcool.provenance`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import click
+
+from truckcool.provenance import (
+    check_output_dir,
+    config_dict,
+    cycle_digest,
+    file_sha256,
+    identity_hash,
+    run_record,
+    short_hash,
+    write_run_json,
+)
+
+SIMULATE_FILES = ("timeseries.parquet", "estimates.parquet", "summary.json", "run.json",
+                  "t_cl1.png", "actuators.png", "cooling_power.png", "report.html")
+"""Every file ``simulate`` may write; a replaced folder loses those the new run does not."""
+
+
+def overwrite_option(f):
+    """``--overwrite``: replace the results of a folder made with other inputs."""
+    return click.option("--overwrite", is_flag=True,
+                        help="Replace the results in --out even if they were made with another "
+                             "configuration (see its run.json).")(f)
+
+
+def no_html_option(f):
+    """``--no-html``: skip ``report.html``."""
+    return click.option("--no-html", is_flag=True,
+                        help="Do not write the HTML report (report.html).")(f)
+
+
+def _options() -> dict[str, Any]:
+    ctx = click.get_current_context(silent=True)
+    return dict(ctx.params) if ctx is not None else {}
+
+
+def simulate_identity(cycle: str, ambient_c: float, controller: str, config, *,
+                      cycles_dir=None, duration_s: float | None = None, estimator: str = "none",
+                      sensor_noise_k: float | None = None, seed: int = 0) -> dict[str, Any]:
+    """Everything a ``simulate`` result depends on (the effective config and the options)."""
+    return {"cycle": cycle, "cycle_sha256": cycle_digest(cycle, cycles_dir),
+            "ambient_c": float(ambient_c), "controller": controller, "duration_s": duration_s,
+            "estimator": estimator, "sensor_noise_k": sensor_noise_k, "seed": seed,
+            "config": config_dict(config)}
+
+
+def prepare_simulate(cycle: str, name: str, ambient_c: float, controller: str, config, out,
+                     overwrite: bool, **options) -> tuple[Path, dict[str, Any]]:
+    """The output folder and ``run.json`` record of a ``simulate`` run; refuse a clash.
+
+    Default folder ``out/<cycle>-<ambient>C-<controller>[-<estimator>]``, with ``-<hash>``
+    (8 hex digits of the identity hash) appended whenever the run differs from the package's
+    default run of that cycle, ambient and controller (a ``--config``, ``--duration``,
+    ``--seed``, ``--forecast``...): the plain name always holds the default run.
+    """
+    from truckcool.simulation.config import RunConfig
+
+    identity = simulate_identity(cycle, ambient_c, controller, config, **options)
+    record = run_record("simulate", identity, _options())
+    if out is None:
+        estimator = options.get("estimator", "none")
+        base = f"{name}-{ambient_c:g}C-{controller}" + (f"-{estimator}" if estimator != "none"
+                                                        else "")
+        default = simulate_identity(cycle, ambient_c, controller, RunConfig(),
+                                    cycles_dir=options.get("cycles_dir"))
+        is_default = identity_hash(default) == record["identity_sha256"]
+        out = Path("out") / (base if is_default else f"{base}-{short_hash(record)}")
+    check_output_dir(out, record, marker="summary.json", overwrite=overwrite)
+    return Path(out), record
+
+
+def finish_simulate(out: Path, record: dict[str, Any], written: list[str]) -> None:
+    """Write ``run.json``; remove files of an earlier run in ``out`` this run did not write."""
+    write_run_json(out, record)
+    for fname in SIMULATE_FILES:
+        if fname not in written and fname != "run.json":
+            (out / fname).unlink(missing_ok=True)
+
+
+def prepare_study(kind: str, scenarios, opts: dict[str, Any]) -> dict[str, Any]:
+    """The ``run.json`` record of a study; refuse a folder made with another configuration.
+
+    The identity is the study's run configuration and its cycle files: scenarios added later
+    (another ambient, cycle or duration) have their own slots and extend the study, but a
+    changed configuration would silently recompute and replace stored scenarios.
+    """
+    from truckcool.simulation import load_run_config
+
+    cycles = list(dict.fromkeys(s.cycle for s in scenarios))
+    identity = {"config": config_dict(load_run_config(opts["config"])),
+                "cycle_sha256": {c: cycle_digest(c, opts["cycles_dir"]) for c in cycles}}
+    record = run_record(kind, identity, {**_options(), **opts})
+    check_output_dir(opts["out"], record, marker="study.json", overwrite=opts["overwrite"])
+    return record
+
+
+def identify_identity(*, data: Path | None, synthetic: bool, seed: int, hours: float,
+                      noise_free: bool, mapping: dict[str, str], split_min: float | None,
+                      fit_settings) -> dict[str, Any]:
+    """Everything an ``identify`` result depends on: the data (or the virtual bench), the
+    column mapping, the split and the fit settings."""
+    return {"data_sha256": file_sha256(data) if data and Path(data).is_file() else None,
+            "synthetic": ({"seed": seed, "hours": hours, "noise_free": noise_free}
+                          if synthetic else None),
+            "mapping": mapping, "split_min": split_min, "fit": asdict(fit_settings)}
+
+
+def prepare_identify(out: Path, identity: dict[str, Any], overwrite: bool) -> dict[str, Any]:
+    """The ``run.json`` record of an ``identify`` run; refuse a clash in ``out``."""
+    record = run_record("identify", identity, _options())
+    check_output_dir(out, record, marker="parameters.json", overwrite=overwrite)
+    return record
+
+
+def write_html(out: Path, enabled: bool) -> Path | None:
+    """Write ``out/report.html`` (:func:`truckcool.report.html.build_html_report`) if enabled."""
+    if not enabled:
+        return None
+    from truckcool.report.html import build_html_report
+
+    return build_html_report(out)

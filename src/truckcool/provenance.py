@@ -1,0 +1,263 @@
+"""Provenance of an output folder (``run.json``) and the guard against silent overwrites.
+
+Every command that writes an output folder (``simulate``, ``compare``, ``study horizons`` /
+``weights``, ``identify``) records in ``DIR/run.json`` how the folder was made:
+
+* ``command``: the command line (``sys.argv``);
+* ``truckcool``: the package version and :func:`source_hash` of the installed package;
+* ``identity``: what the results depend on: the full effective run configuration (every table
+  of :class:`~truckcool.simulation.config.RunConfig`, ``model_dump``-ed), the run's options and
+  the SHA-256 of each cycle file (``generated:<name>`` for generated cycles);
+  ``identity_sha256`` is its hash and the first 8 hex digits name non-default ``simulate``
+  folders;
+* ``options``: every option of the command as given (for the reader; not compared);
+* ``platform`` and ``created_utc``.
+
+:func:`check_output_dir` refuses to write into a folder whose ``run.json`` records another
+identity (or which holds results without a ``run.json``) unless ``--overwrite`` is given. Only
+keys present in both identities are compared, so a study may grow by new cycles and a newer
+version that adds a configuration key does not count as a change.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import platform
+import sys
+from datetime import UTC, datetime
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from truckcool.errors import InputError
+from truckcool.fileio import json_safe, write_json
+
+RUN_JSON = "run.json"
+RUN_FORMAT = 1
+SHORT_HASH_LEN = 8
+
+
+def _canonical(obj: Any) -> str:
+    return json.dumps(json_safe(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+@lru_cache(maxsize=1)
+def source_hash() -> str:
+    """SHA-256 of the installed truckcool package: every ``.py`` file and data file.
+
+    Files are hashed with their path relative to the package folder, in sorted order;
+    ``__pycache__`` is skipped, so the hash changes exactly when the code or its data do.
+    """
+    import truckcool
+
+    root = Path(truckcool.__file__).resolve().parent
+    digest = hashlib.sha256()
+    for path in sorted(p for p in root.rglob("*") if p.is_file()
+                       and "__pycache__" not in p.parts and p.suffix not in (".pyc", ".pyo")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+        digest.update(hashlib.sha256(path.read_bytes()).digest())
+    return digest.hexdigest()
+
+
+def platform_info() -> dict[str, str]:
+    """Python, OS, machine and the numerical libraries' versions of this process."""
+    import numpy
+
+    try:
+        import casadi
+
+        casadi_version = casadi.__version__
+    except ImportError:  # pragma: no cover - a core dependency
+        casadi_version = "not installed"
+    return {"python": sys.version.split()[0], "implementation": platform.python_implementation(),
+            "os": platform.platform(), "machine": platform.machine(),
+            "numpy": numpy.__version__, "casadi": casadi_version}
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 hex digest of a file's content."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def cycle_digest(cycle: str, cycles_dir: str | Path | None = None) -> str:
+    """SHA-256 of the cycle's file, or ``generated:<name>`` for a generated cycle.
+
+    Raises
+    ------
+    InputError
+        The cycle's file (or the cycles folder) cannot be found or read.
+    """
+    from truckcool.studies.inputs import cycle_file
+
+    path = cycle_file(cycle, cycles_dir)
+    if path is None:
+        return f"generated:{cycle}"
+    try:
+        return file_sha256(path)
+    except OSError as err:
+        raise InputError(f"cannot read cycle '{cycle}': {err.strerror}", path=path) from None
+
+
+def config_dict(config) -> dict[str, Any]:
+    """Every table of a :class:`~truckcool.simulation.config.RunConfig` as plain data.
+
+    ``source`` (the file name) is left out: the content, not the name, defines a run.
+    """
+    return {f.name: getattr(config, f.name).model_dump(mode="json")
+            for f in dataclasses.fields(config) if f.name != "source"}
+
+
+def identity_hash(identity: dict[str, Any]) -> str:
+    """SHA-256 of an identity (canonical JSON: sorted keys, non-finite as null)."""
+    return hashlib.sha256(_canonical(identity).encode()).hexdigest()
+
+
+def run_record(kind: str, identity: dict[str, Any], options: dict[str, Any] | None = None,
+               argv: list[str] | None = None) -> dict[str, Any]:
+    """The content of ``run.json`` for a folder made by command ``kind``."""
+    from truckcool.studies.scenario import package_version
+
+    return {"format": RUN_FORMAT, "kind": kind,
+            "command": list(sys.argv if argv is None else argv),
+            "truckcool": {"version": package_version(), "source_sha256": source_hash()},
+            "identity_sha256": identity_hash(identity), "identity": json_safe(identity),
+            "options": json_safe({k: (str(v) if isinstance(v, Path) else v)
+                                  for k, v in (options or {}).items()}),
+            "platform": platform_info(),
+            "created_utc": datetime.now(UTC).isoformat(timespec="seconds")}
+
+
+def short_hash(record: dict[str, Any]) -> str:
+    """The first :data:`SHORT_HASH_LEN` hex digits of the record's identity hash."""
+    return record["identity_sha256"][:SHORT_HASH_LEN]
+
+
+def read_run_json(out_dir: str | Path) -> dict[str, Any] | None:
+    """``DIR/run.json`` parsed, or ``None`` when absent.
+
+    Raises
+    ------
+    InputError
+        The file exists but is not JSON.
+    """
+    path = Path(out_dir) / RUN_JSON
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        return None
+    except json.JSONDecodeError as err:
+        raise InputError(f"corrupt {RUN_JSON}: {err}; pass --overwrite to replace the folder's "
+                         "results", path=path) from None
+
+
+def first_difference(old: Any, new: Any, prefix: str = "") -> str | None:
+    """Dotted key of the first difference between two identities, ``None`` if they agree.
+
+    Mappings are compared on their common keys only (see the module docstring); numbers equal
+    as floats agree (``40`` and ``40.0``).
+    """
+    if isinstance(old, dict) and isinstance(new, dict):
+        for key in sorted(set(old) & set(new)):
+            found = first_difference(old[key], new[key], f"{prefix}.{key}" if prefix else key)
+            if found is not None:
+                return found
+        return None
+    if isinstance(old, list | tuple) and isinstance(new, list | tuple):
+        if len(old) != len(new):
+            return prefix
+        for i, (a, b) in enumerate(zip(old, new, strict=True)):
+            found = first_difference(a, b, f"{prefix}[{i}]")
+            if found is not None:
+                return found
+        return None
+    if isinstance(old, int | float) and isinstance(new, int | float) \
+            and not isinstance(old, bool) and not isinstance(new, bool):
+        return None if float(old) == float(new) else prefix
+    return None if old == new else prefix
+
+
+def _lookup(identity: dict[str, Any], dotted: str) -> Any:
+    value: Any = identity
+    for part in dotted.replace("[", ".[").split("."):
+        if part.startswith("["):
+            value = value[int(part[1:-1])]
+        elif part:
+            value = value[part]
+    return value
+
+
+def check_output_dir(out_dir: str | Path, record: dict[str, Any], *, marker: str,
+                     overwrite: bool) -> None:
+    """Refuse to mix results of different inputs in one folder (unless ``overwrite``).
+
+    Parameters
+    ----------
+    out_dir : path
+        The output folder (may not exist yet).
+    record : dict
+        The new run's :func:`run_record`.
+    marker : str
+        A file every finished run of this kind leaves in the folder (``summary.json``,
+        ``study.json``, ``parameters.json``): its presence without ``run.json`` means results
+        of unknown provenance.
+    overwrite : bool
+        ``--overwrite``: accept any existing folder.
+
+    Raises
+    ------
+    InputError
+        One line naming the folder, the differing key (old and new value) and the fix.
+    """
+    out = Path(out_dir)
+    if overwrite or not out.exists():
+        return
+    old = read_run_json(out)
+    if old is None:
+        if (out / marker).exists():
+            raise InputError(f"holds results without {RUN_JSON} (unknown provenance); pass "
+                             "--overwrite to replace them or choose another --out", path=out)
+        return
+    if old.get("kind") != record["kind"]:
+        raise InputError(f"holds '{old.get('kind')}' results, not '{record['kind']}'; choose "
+                         "another --out (or pass --overwrite)", path=out)
+    where = first_difference(old.get("identity", {}), record["identity"])
+    if where is None:
+        return
+    was, now = _lookup(old["identity"], where), _lookup(record["identity"], where)
+    raise InputError(f"was made with a different {where} ({_short(was)}, now {_short(now)}); "
+                     "pass --overwrite to replace its results or choose another --out",
+                     path=out)
+
+
+def _short(value: Any, limit: int = 40) -> str:
+    text = json.dumps(value) if not isinstance(value, str) else value
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def write_run_json(out_dir: str | Path, record: dict[str, Any]) -> Path:
+    """Write ``record`` to ``DIR/run.json`` (atomically, through the one JSON policy)."""
+    return write_json(Path(out_dir) / RUN_JSON, record)
+
+
+def recorded_config(out_dir: str | Path):
+    """The :class:`~truckcool.simulation.config.RunConfig` a folder's ``run.json`` records.
+
+    ``None`` when the folder has no ``run.json`` or it records no run configuration
+    (``identify``); a recorded configuration that no longer validates (an older schema) is
+    also ``None``: figures then fall back to the defaults.
+    """
+    from truckcool.simulation.config import run_config_from_dict
+
+    try:
+        record = read_run_json(out_dir)
+    except InputError:
+        return None
+    data = (record or {}).get("identity", {}).get("config")
+    if not isinstance(data, dict):
+        return None
+    try:
+        return run_config_from_dict(data, source=str(Path(out_dir) / RUN_JSON))
+    except InputError:
+        return None
