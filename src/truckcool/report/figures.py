@@ -99,7 +99,13 @@ def tcl1_over_distance(records: Sequence[dict[str, Any]], cycle: str,
     axes[0][0].set_ylabel(f"T_cl1 ({DEG_C})")
     axes[1][0].set_ylabel("vehicle speed (km/h)")
     axes[2][0].set_ylabel(f"T_cl1 ({DEG_C})")
-    axes[0][-1].legend(loc="lower right", fontsize=8)
+    handles, names = axes[0][0].get_legend_handles_labels()
+    for ax in axes[0][1:]:  # a controller may have run at some ambients only
+        for h, n in zip(*ax.get_legend_handles_labels(), strict=True):
+            if n not in names:
+                handles.append(h)
+                names.append(n)
+    fig.legend(handles, names, loc="outside lower center", ncols=len(names), fontsize=9)
     fig.suptitle(f"Coolant temperature T_cl1: {paper.PAPER_CYCLE_NAMES.get(cycle, cycle)}",
                  fontsize=11, wrap=True)
     return _save(fig, path)

@@ -176,7 +176,7 @@ def timeseries_figure(lines: Sequence[tuple[LineStyle, pd.DataFrame]], guides, t
         common = dict(mode="lines", legendgroup=st.name,
                       line=dict(color=st.color, dash=st.plotly_dash, width=st.width))
 
-        def add(key, y, **kw):
+        def add(key, y, t=t, st=st, common=common, **kw):
             fig.add_scatter(x=t, y=_f64(y), name=st.name, row=rows[key], col=1,
                             showlegend=(key == "t_cl1"), **{**common, **kw})
 
@@ -278,8 +278,8 @@ def _simulate_report(out: Path) -> tuple[str, list[tuple[str, str]]]:
                                   "duration_s": duration_limit}}])
     et = paper.PAPER_ENERGY_TABLE.get(cycle, "no paper table for this cycle")
     ct = paper.PAPER_COMPONENT_TABLE.get(cycle, "no paper table for this cycle")
-    note = ('<blockquote>Cycle truncated to {:g} s: the paper\'s values are for whole cycles '
-            "and are shown for orientation only.</blockquote>".format(duration_limit)
+    note = (f"<blockquote>Cycle truncated to {duration_limit:g} s: the paper's values are for "
+            "whole cycles and are shown for orientation only.</blockquote>"
             if duration_limit else "")
     summary_html = (_table("summary", ("metric", "value"), _summary_rows(s))
                     + f"<h3>Beside the paper ({_esc(et)})</h3>" + note

@@ -144,12 +144,19 @@ GUIDE_PLOTLY = {"reference": dict(color="black", dash="dash", width=1),
 
 
 def draw_guides_mpl(ax, guides: Sequence[Guide]) -> None:
-    """Draw labelled guides on a matplotlib axis (labels right-aligned above each line)."""
+    """Draw labelled guides on a matplotlib axis.
+
+    Labels sit at the left end, where a warm-up starts well below them, on a translucent
+    background (the limit's below its line, inside the axes).
+    """
     for g in guides:
         ax.axhline(g.value_c, **GUIDE_MPL[g.kind], zorder=1)
-        ax.annotate(g.label, xy=(1.0, g.value_c), xycoords=("axes fraction", "data"),
-                    xytext=(-3, 2), textcoords="offset points", ha="right", va="bottom",
-                    fontsize=7, color=GUIDE_MPL[g.kind]["color"])
+        below = g.kind == "limit"
+        ax.annotate(g.label, xy=(0.0, g.value_c), xycoords=("axes fraction", "data"),
+                    xytext=(4, -2 if below else 2), textcoords="offset points", ha="left",
+                    va="top" if below else "bottom", fontsize=7,
+                    color=GUIDE_MPL[g.kind]["color"], zorder=5,
+                    bbox=dict(boxstyle="square,pad=0.1", fc="white", ec="none", alpha=0.75))
 
 
 HEAT_LOAD_LABEL = "heat load 2 Q_loss_M + Q_loss_aux"
