@@ -3,7 +3,7 @@
 Every command that writes an output folder (``simulate``, ``compare``, ``study horizons`` /
 ``weights``, ``identify``) records in ``DIR/run.json`` how the folder was made:
 
-* ``command``: the command line (``sys.argv``);
+* ``command``: the command line (``sys.argv``, see :func:`set_command_line`);
 * ``truckcool``: the package version and :func:`source_hash` of the installed package;
 * ``identity``: what the results depend on: the full effective run configuration (every table
   of :class:`~truckcool.simulation.config.RunConfig`, ``model_dump``-ed), the run's options and
@@ -39,20 +39,39 @@ RUN_FORMAT = 1
 SHORT_HASH_LEN = 8
 
 
+_COMMAND_LINE: list[str] | None = None
+
+
+def set_command_line(argv: list[str]) -> None:
+    """Record the command line of this process's run (the CLI's entry point calls it; a
+    program calling :func:`truckcool.cli.main.main` with its own arguments is recorded as
+    ``truckcool <arguments>`` instead of its own ``sys.argv``)."""
+    global _COMMAND_LINE
+    _COMMAND_LINE = list(argv)
+
+
+def command_line() -> list[str]:
+    """The recorded command line, else ``sys.argv``."""
+    return list(_COMMAND_LINE if _COMMAND_LINE is not None else sys.argv)
+
+
 def _canonical(obj: Any) -> str:
     return json.dumps(json_safe(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
-@lru_cache(maxsize=1)
-def source_hash() -> str:
+@lru_cache(maxsize=4)
+def source_hash(root: str | Path | None = None) -> str:
     """SHA-256 of the installed truckcool package: every ``.py`` file and data file.
 
-    Files are hashed with their path relative to the package folder, in sorted order;
-    ``__pycache__`` is skipped, so the hash changes exactly when the code or its data do.
+    Files are hashed with their path relative to the package folder (``root``, default the
+    imported package's), in sorted order; ``__pycache__`` is skipped, so the hash changes
+    exactly when the code or its data do.
     """
-    import truckcool
+    if root is None:
+        import truckcool
 
-    root = Path(truckcool.__file__).resolve().parent
+        root = Path(truckcool.__file__).parent
+    root = Path(root).resolve()
     digest = hashlib.sha256()
     for path in sorted(p for p in root.rglob("*") if p.is_file()
                        and "__pycache__" not in p.parts and p.suffix not in (".pyc", ".pyo")):
@@ -120,7 +139,7 @@ def run_record(kind: str, identity: dict[str, Any], options: dict[str, Any] | No
     from truckcool.studies.scenario import package_version
 
     return {"format": RUN_FORMAT, "kind": kind,
-            "command": list(sys.argv if argv is None else argv),
+            "command": command_line() if argv is None else list(argv),
             "truckcool": {"version": package_version(), "source_sha256": source_hash()},
             "identity_sha256": identity_hash(identity), "identity": json_safe(identity),
             "options": json_safe({k: (str(v) if isinstance(v, Path) else v)

@@ -42,6 +42,9 @@ def _register() -> None:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     _register()
+    from truckcool.provenance import set_command_line
+
+    set_command_line(sys.argv if argv is None else ["truckcool", *argv])
     try:
         cli.main(args=argv, prog_name="truckcool", standalone_mode=False)
     except InputError as err:
