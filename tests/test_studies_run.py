@@ -106,10 +106,18 @@ def test_rerun_skips_done_scenarios_and_a_changed_config_recomputes_them(study, 
         (copy / sub).mkdir(parents=True)
         for p in (study / sub).iterdir():
             (copy / sub / p.name).write_bytes(p.read_bytes())
-    (copy / "study.json").write_bytes((study / "study.json").read_bytes())
+    for name in ("study.json", "run.json"):
+        (copy / name).write_bytes((study / name).read_bytes())
     old = {r["scenario_id"]: r for r in StudyStore(copy).records()}
+    # replacing results made with another configuration needs --overwrite (run.json)
     assert main(_compare(copy, cycles_dir_module, "--jobs", "1", "--no-figures",
-                         "--config", str(cfg))) == 0
+                         "--config", str(cfg))) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"error: {copy}: was made with a different config.circuit.m_cl1_kg")
+    assert "--overwrite" in err and "\n" not in err
+    assert {r["scenario_id"]: r for r in StudyStore(copy).records()} == old
+    assert main(_compare(copy, cycles_dir_module, "--jobs", "1", "--no-figures",
+                         "--config", str(cfg), "--overwrite")) == 0
     assert "8 computed" in " ".join(capsys.readouterr().err.split())
     new = {r["scenario_id"]: r for r in StudyStore(copy).records()}
     assert new.keys() == old.keys()

@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from truckcool.errors import InputError
-from truckcool.fileio import json_safe, write_json
+from truckcool.fileio import json_safe, json_text, write_json
 
 RUN_JSON = "run.json"
 RUN_FORMAT = 1
@@ -251,7 +251,7 @@ def check_output_dir(out_dir: str | Path, record: dict[str, Any], *, marker: str
 
 
 def _short(value: Any, limit: int = 40) -> str:
-    text = json.dumps(value) if not isinstance(value, str) else value
+    text = json_text(value, indent=None) if not isinstance(value, str) else value
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 

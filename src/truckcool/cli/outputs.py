@@ -8,6 +8,9 @@ helpers so the options ``--overwrite`` / ``--no-html`` mean the same everywhere;
 
 from __future__ import annotations
 
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -106,6 +109,23 @@ def prepare_study(kind: str, scenarios, opts: dict[str, Any]) -> dict[str, Any]:
     record = run_record(kind, identity, {**_options(), **opts})
     check_output_dir(opts["out"], record, marker="study.json", overwrite=opts["overwrite"])
     return record
+
+
+@contextmanager
+def study_provenance(out: Path, record: dict[str, Any]) -> Iterator[None]:
+    """Write ``run.json`` once the study's runner has started on ``out``, even if interrupted.
+
+    The runner validates its options before it writes the manifest (``study.json``): a
+    manifest written during the block means scenarios may now hold this configuration, so
+    ``run.json`` follows it (also after Ctrl-C), and a refused option leaves nothing behind.
+    """
+    manifest = Path(out) / "study.json"
+    started = time.time()
+    try:
+        yield
+    finally:
+        if manifest.exists() and manifest.stat().st_mtime >= started:
+            write_run_json(out, record)
 
 
 def identify_identity(*, data: Path | None, synthetic: bool, seed: int, hours: float,

@@ -16,9 +16,14 @@ import click
 from rich.console import Console
 
 from truckcool.cli.options import cycles_dir_option
-from truckcool.cli.outputs import no_html_option, overwrite_option, prepare_study, write_html
+from truckcool.cli.outputs import (
+    no_html_option,
+    overwrite_option,
+    prepare_study,
+    study_provenance,
+    write_html,
+)
 from truckcool.errors import InputError
-from truckcool.provenance import write_run_json
 from truckcool.report import build_report
 from truckcool.studies import (
     PAPER_AMBIENTS_C,
@@ -101,12 +106,13 @@ def _run(kind: str, scenarios, opts: dict, manifest_extra: dict | None = None) -
         raise InputError(f"--duration {opts['duration_s']:g}: need at least 2 s")
     record = prepare_study(kind, scenarios, opts)
     console = Console(stderr=True)
-    write_run_json(out, record)
-    run = run_study(kind, scenarios, out,
-                    files=StudyFiles(params_file=opts["config"], cycles_dir=opts["cycles_dir"]),
-                    execution=ExecutionConfig(jobs=opts["jobs"], scheduler=opts["scheduler"]),
-                    progress=not opts["no_progress"], console=console,
-                    manifest_extra=manifest_extra)
+    with study_provenance(out, record):
+        run = run_study(kind, scenarios, out,
+                        files=StudyFiles(params_file=opts["config"],
+                                         cycles_dir=opts["cycles_dir"]),
+                        execution=ExecutionConfig(jobs=opts["jobs"], scheduler=opts["scheduler"]),
+                        progress=not opts["no_progress"], console=console,
+                        manifest_extra=manifest_extra)
     files = build_report(out, figures=not opts["no_figures"])
     html = write_html(out, not opts["no_html"])
     click.echo(files.tables_md.read_text())

@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from truckcool.errors import InputError
-from truckcool.fileio import write_text
+from truckcool.fileio import json_text, write_text
 from truckcool.provenance import RUN_JSON, read_run_json, recorded_config
 from truckcool.report import paper
 from truckcool.report.style import (
@@ -142,7 +142,7 @@ def _provenance_section(out: Path) -> tuple[str, str]:
         rows.append(("cycle SHA-256", cycles))
     elif isinstance(cycles, dict):
         rows += [(f"cycle {c} SHA-256", v) for c, v in cycles.items()]
-    text = html.escape(json.dumps(rec, indent=1))
+    text = html.escape(json_text(rec, indent=1))
     return ("Provenance", _table("provenance", ("", "value"), rows)
             + f"<details><summary>{RUN_JSON}</summary><pre>{text}</pre></details>")
 
