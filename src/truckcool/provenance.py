@@ -59,19 +59,26 @@ def _canonical(obj: Any) -> str:
     return json.dumps(json_safe(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
-@lru_cache(maxsize=4)
 def source_hash(root: str | Path | None = None) -> str:
     """SHA-256 of the installed truckcool package: every ``.py`` file and data file.
 
     Files are hashed with their path relative to the package folder (``root``, default the
-    imported package's), in sorted order; ``__pycache__`` is skipped, so the hash changes
-    exactly when the code or its data do.
+    imported package's, hashed once per process), in sorted order; ``__pycache__`` is
+    skipped, so the hash changes exactly when the code or its data do.
     """
     if root is None:
-        import truckcool
+        return _installed_source_hash()
+    return _tree_hash(Path(root).resolve())
 
-        root = Path(truckcool.__file__).parent
-    root = Path(root).resolve()
+
+@lru_cache(maxsize=1)
+def _installed_source_hash() -> str:
+    import truckcool
+
+    return _tree_hash(Path(truckcool.__file__).resolve().parent)
+
+
+def _tree_hash(root: Path) -> str:
     digest = hashlib.sha256()
     for path in sorted(p for p in root.rglob("*") if p.is_file()
                        and "__pycache__" not in p.parts and p.suffix not in (".pyc", ".pyo")):
@@ -194,7 +201,8 @@ def first_difference(old: Any, new: Any, prefix: str = "") -> str | None:
     if isinstance(old, int | float) and isinstance(new, int | float) \
             and not isinstance(old, bool) and not isinstance(new, bool):
         return None if float(old) == float(new) else prefix
-    return None if old == new else prefix
+    same = old == new and isinstance(old, bool) == isinstance(new, bool)
+    return None if same else prefix
 
 
 def _lookup(identity: dict[str, Any], dotted: str) -> Any:
