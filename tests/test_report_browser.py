@@ -151,3 +151,19 @@ def test_identify_report_renders(reports, tmp_path):
     # measured and simulated for T_cl1, T_M, T_oil
     _assert_rendered(check, stderr, pixels, {"validation": 6},
                      ["parameters", "metrics", "fit", "provenance"])
+
+
+def test_report_contents_without_a_browser(reports):
+    """What each page says (checked on the file; the rendering is checked above)."""
+    compare = reports["compare"].read_text(encoding="utf-8")
+    body = compare[compare.index("</head>"):]
+    assert "0.03234" in body and "0.03640" in body  # Table 12 at 40 degC: NMPC, PI
+    for name in ("NMPC", "PI (paper)", "RB"):
+        assert f'"name":"{name}"' in body.replace(": ", ":")
+    assert "degC" not in body
+    ident = reports["identify"].read_text(encoding="utf-8")
+    body = ident[ident.index("</head>"):]
+    assert "95 % interval" in body and "paper R\u00b2 (Table 5)" in body and "0.91" in body
+    assert 'data-figure="validation"' in body
+    study = reports["horizons"].read_text(encoding="utf-8")
+    assert "327" in study and "17.80" in study  # Table 6, T3: the paper's t_WC and E_CS

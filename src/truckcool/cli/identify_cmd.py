@@ -4,9 +4,10 @@
     truckcool identify --data log.csv --map "Coolant T=t_cl1_c" --out results/
     truckcool identify --synthetic --seed 3 --out results/      # the virtual test bench
 
-Writes ``parameters.json``, ``metrics.json``, ``validation.png`` and ``params.toml`` (loadable
-with ``truckcool.params.load_params``) into ``--out``, each atomically; with ``--synthetic``
-also the generated ``campaign.csv``. ``--json`` prints a summary as JSON on stdout; progress
+Writes ``parameters.json``, ``metrics.json``, ``validation.png``, ``validation.csv``,
+``params.toml`` (loadable with ``truckcool.params.load_params``), ``run.json`` and
+``report.html`` into ``--out``, each atomically; with ``--synthetic`` also the generated
+``campaign.csv``. A folder made from other data or settings is refused unless ``--overwrite``. ``--json`` prints a summary as JSON on stdout; progress
 and tables go to stderr.
 """
 
