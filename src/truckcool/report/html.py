@@ -173,7 +173,7 @@ def timeseries_figure(lines: Sequence[tuple[LineStyle, pd.DataFrame]], guides, t
     rows = {key: i + 1 for i, (key, _) in enumerate(_ROWS)}
     for k, (st, ts) in enumerate(lines):
         t = _f64(ts["t_s"] - ts["t_s"].iloc[0]) / scale
-        common = dict(mode="lines", legendgroup=st.name,
+        common = dict(mode="lines", legendgroup=st.name, opacity=1.0 if k == 0 else 0.85,
                       line=dict(color=st.color, dash=st.plotly_dash, width=st.width))
 
         def add(key, y, t=t, st=st, common=common, **kw):
@@ -198,8 +198,10 @@ def timeseries_figure(lines: Sequence[tuple[LineStyle, pd.DataFrame]], guides, t
                                 / 1e3, name=HEAT_LOAD_LABEL, row=rows["load"], col=1,
                                 hovertemplate="%{y:.2f} kW", **grey)
     for g in guides:
+        # labels at the left, where a warm-up starts below them (as in the PNGs)
         fig.add_hline(y=g.value_c, line=GUIDE_PLOTLY[g.kind], row=1, col=1,
-                      annotation_text=g.label, annotation_position="top right",
+                      annotation_text=g.label,
+                      annotation_position="bottom left" if g.kind == "limit" else "top left",
                       annotation_font=dict(size=10, color=GUIDE_PLOTLY[g.kind]["color"]))
     for key, label in _ROWS:
         fig.update_yaxes(title_text=label, title_font=dict(size=11), row=rows[key], col=1)
@@ -421,8 +423,11 @@ def _identify_report(out: Path) -> tuple[str, list[tuple[str, str]]]:
         sections.append(("Measured vs simulated", '<p class="note">No validation.csv (made by '
                                                   "an older truckcool): see validation.png."
                                                   "</p>"))
-    fit_rows = [(k, prov[k]) for k in ("data", "note", "samples", "nfev", "final_cost",
-                                       "rms_residual_c", "message") if k in prov]
+    labels = {"data": "data", "note": "note", "samples": "samples", "nfev": "evaluations",
+              "final_cost": "final cost (K\u00b2)", "rms_residual_c": "RMS residual (K)",
+              "message": "solver message"}
+    fit_rows = [(label, f"{prov[k]:.4g}" if isinstance(prov[k], float) else prov[k])
+                for k, label in labels.items() if k in prov]
     sections.append(("Fit", _table("fit", ("", "value"), fit_rows)))
     source = Path(str(prov.get("data", out.name))).name
     return f"truckcool identify: {source}", sections
