@@ -128,7 +128,14 @@ def test_study_refuses_another_config_and_grows_with_new_scenarios(tmp_path, cap
     capsys.readouterr()
     assert main([*base, "--ambients", "40", "--config", str(cfg)]) == 2
     assert "different config.circuit.m_cl1_kg" in _error(capsys)
+    run_json = (out / "run.json").read_bytes()
+    # a refused execution option (the runner never starts) leaves the folder's run.json alone
+    assert main([*base, "--ambients", "40", "--config", str(cfg), "--overwrite", "--jobs",
+                 "0"]) == 2
+    assert (out / "run.json").read_bytes() == run_json
     assert main([*base, "--ambients", "40", "--config", str(cfg), "--overwrite"]) == 0
+    assert json.loads((out / "run.json").read_text())["identity"]["config"]["circuit"][
+        "m_cl1_kg"] == 30.0
 
 
 def test_a_refused_study_option_leaves_no_run_json(tmp_path):

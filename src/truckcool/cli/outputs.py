@@ -8,7 +8,6 @@ helpers so the options ``--overwrite`` / ``--no-html`` mean the same everywhere;
 
 from __future__ import annotations
 
-import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict
@@ -17,7 +16,9 @@ from typing import Any
 
 import click
 
+from truckcool.fileio import write_bytes
 from truckcool.provenance import (
+    RUN_JSON,
     check_output_dir,
     config_dict,
     cycle_digest,
@@ -113,19 +114,34 @@ def prepare_study(kind: str, scenarios, opts: dict[str, Any]) -> dict[str, Any]:
 
 @contextmanager
 def study_provenance(out: Path, record: dict[str, Any]) -> Iterator[None]:
-    """Write ``run.json`` once the study's runner has started on ``out``, even if interrupted.
+    """Write ``run.json`` before the study's runner starts; undo it if the runner never did.
 
-    The runner validates its options before it writes the manifest (``study.json``): a
-    manifest written during the block means scenarios may now hold this configuration, so
-    ``run.json`` follows it (also after Ctrl-C), and a refused option leaves nothing behind.
+    Written first, ``run.json`` describes the scenarios from their first record on, even after
+    a SIGKILL, so the rerun resumes. The runner validates its options before it writes the
+    manifest (``study.json``): an error before that (``--jobs 0``, an unreachable scheduler)
+    restores the folder as it was, so a refused option leaves nothing behind.
     """
-    manifest = Path(out) / "study.json"
-    started = time.time()
+    out = Path(out)
+    path, manifest = out / RUN_JSON, out / "study.json"
+    existed = out.exists()
+    old = path.read_bytes() if path.exists() else None
+
+    def stamp() -> int | None:
+        return manifest.stat().st_mtime_ns if manifest.exists() else None
+
+    before = stamp()
+    write_run_json(out, record)
     try:
         yield
-    finally:
-        if manifest.exists() and manifest.stat().st_mtime >= started:
-            write_run_json(out, record)
+    except BaseException:
+        if stamp() == before:  # the runner never started on the folder
+            if old is not None:
+                write_bytes(path, old)
+            else:
+                path.unlink(missing_ok=True)
+                if not existed and not any(out.iterdir()):
+                    out.rmdir()
+        raise
 
 
 def identify_identity(*, data: Path | None, synthetic: bool, seed: int, hours: float,
