@@ -160,7 +160,7 @@ def test_report_contents_without_a_browser(reports):
     assert "0.03234" in body and "0.03640" in body  # Table 12 at 40 degC: NMPC, PI
     for name in ("NMPC", "PI (paper)", "RB"):
         assert f'"name":"{name}"' in body.replace(": ", ":")
-    assert "degC" not in body
+    assert "degC" not in body and "<td>PI (paper)</td>" in body  # tables use legend names
     ident = reports["identify"].read_text(encoding="utf-8")
     body = ident[ident.index("</head>"):]
     assert "95 % interval" in body and "paper R\u00b2 (Table 5)" in body and "0.91" in body

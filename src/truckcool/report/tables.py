@@ -55,6 +55,13 @@ def results_frame(records: Sequence[dict[str, Any] | None]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _name(controller: str) -> str:
+    """The readable controller name of the figures' legends (NMPC, PI (paper), RB...)."""
+    from truckcool.report.style import controller_style
+
+    return controller_style(controller).name
+
+
 def _num(x: Any) -> float | None:
     try:
         v = float(x)
@@ -119,10 +126,10 @@ def energy_table(df: pd.DataFrame, cycle: str, ambients_c: Sequence[float],
                     f"{p.t_cl1_mean_c:.2f} / {p.t_cl1_max_c:.2f}"] if p else ["-", "-", "-"]
             if not _ok(r):
                 what = "not run" if r is None else f"FAILED: {r['error']}"
-                rows.append([f"{amb:g}", ctrl.upper(), what, "-", "-", "-", *pref])
+                rows.append([f"{amb:g}", _name(ctrl), what, "-", "-", "-", *pref])
                 continue
             tmax = fmt(r["t_cl1_max_c"]) + (" !" if r["t_cl1_max_c"] > T_CL1_MAX_LIMIT_C else "")
-            rows.append([f"{amb:g}", ctrl.upper(), fmt(r["e_cs_kwh_per_km"], 5), red,
+            rows.append([f"{amb:g}", _name(ctrl), fmt(r["e_cs_kwh_per_km"], 5), red,
                          fmt(r["t_cl1_mean_c"]), tmax, *pref])
     return md_table(headers, rows)
 
@@ -138,9 +145,9 @@ def component_table(df: pd.DataFrame, cycle: str, ambients_c: Sequence[float],
         for amb in ambients_c:
             r = _lookup(df, cycle=cycle, ambient_c=amb, controller=ctrl)
             if not _ok(r):
-                rows.append([ctrl.upper(), f"{amb:g}"] + ["-"] * (2 * len(COMPONENTS)))
+                rows.append([_name(ctrl), f"{amb:g}"] + ["-"] * (2 * len(COMPONENTS)))
                 continue
-            cells = [ctrl.upper(), f"{amb:g}"]
+            cells = [_name(ctrl), f"{amb:g}"]
             for key, _, limit in COMPONENTS:
                 vmax = r[f"{key}_max_c"]
                 cells += [fmt(r[f"{key}_mean_c"], 1),
@@ -204,7 +211,7 @@ def weights_markdown(df: pd.DataFrame) -> str:
         if r["controller"] != "nmpc":
             e_ref = paper.WEIGHT_BASELINES_KWH_PER_KM.get(r["controller"])
             ours = fmt(r.get("e_cs_kwh_per_km"), 5) if r["status"] == "ok" else "FAILED"
-            base_rows.append([r["controller"].upper(), ours, fmt(e_ref, 5)])
+            base_rows.append([_name(r["controller"]), ours, fmt(e_ref, 5)])
             continue
         k1, k2 = r.get("nmpc_k1"), r.get("nmpc_k2")
         p = paper.WEIGHT_TABLE.get((_num(k1), _num(k2)))
@@ -233,7 +240,7 @@ def scenarios_markdown(df: pd.DataFrame, title: str) -> str:
     rows = []
     for r in df.to_dict("records"):
         head = [r["label"] or r["scenario_id"], r["cycle"], f"{r['ambient_c']:g}",
-                r["controller"].upper()]
+                _name(r["controller"])]
         if r["status"] != "ok":
             rows.append(head + [f"FAILED: {r['error']}", "-", "-", "-", "-"])
             continue
