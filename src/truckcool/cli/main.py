@@ -37,11 +37,17 @@ def _register() -> None:
     from truckcool.cli import cache_cmd
 
     cli.add_command(cache_cmd.cache_command)
+    from truckcool.cli import report_cmd
+
+    cli.add_command(report_cmd.report)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     _register()
+    from truckcool.provenance import set_command_line
+
+    set_command_line(sys.argv if argv is None else ["truckcool", *argv])
     try:
         cli.main(args=argv, prog_name="truckcool", standalone_mode=False)
     except InputError as err:
