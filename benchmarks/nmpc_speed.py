@@ -59,7 +59,8 @@ class DoMPCController(Controller):
         d = model.set_variable("_tvp", "d", shape=(5 * pr.n_sub, 1))
         free = model.set_variable("_tvp", "free")
         u_eff = free * n + (1 - free) * held
-        model.set_rhs("x", pr.functions.phi(x, ca.reshape(d, 5, pr.n_sub), u_eff))
+        model.set_rhs("x", pr.functions.phi(x, ca.reshape(d, 5, pr.n_sub), u_eff,
+                                            ca.DM(pr.p_circuit)))
         model.set_rhs("held", u_eff)
         excess = ca.fmax(x[3] - cfg.t_ref_c, 0)
         model.set_expression("lterm", cfg.k1 * excess**2 + cfg.k2 * cfg.ts_s * (

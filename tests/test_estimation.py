@@ -215,10 +215,10 @@ def test_discrete_rank_matches_continuous_kalman_rank(x, u):
 
 
 def test_step_jacobian_matches_finite_differences_of_the_plant():
-    from truckcool.estimation.ekf import BufferedStepJacobian
+    from truckcool.estimation.ekf import step_jacobian_stepper
 
     x, u = OPERATING_POINTS[0]
-    step = BufferedStepJacobian(CircuitParams().to_vector())
+    step = step_jacobian_stepper(CircuitParams().to_vector())
     x_next, jac = step(x, np.asarray(u))
     plant = Plant()
     assert np.allclose(x_next, plant.step(x, u, 1.0), atol=1e-10)

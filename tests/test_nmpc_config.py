@@ -13,8 +13,6 @@ def test_defaults_are_tables_8_and_9():
     cfg = NMPCConfig()
     assert (cfg.ts_s, cfg.prediction_horizon, cfg.control_horizon) == (10.0, 12, 6)
     assert (cfg.k1, cfg.k2, cfg.t_ref_c) == (50.0, 0.02, 48.0)
-    assert (cfg.n_fan_min_rpm, cfg.n_fan_max_rpm) == (0.0, 2570.0)
-    assert (cfg.n_pump_min_rpm, cfg.n_pump_max_rpm) == (1400.0, 5600.0)
     assert (cfg.d_fan_max_rpm, cfg.d_pump_max_rpm) == (514.0, 1400.0)
     assert cfg.mode == "fast" and cfg.preview_s == 120
 
@@ -31,8 +29,6 @@ def test_every_quantity_documents_unit_and_source():
     ({"k2": -0.02}, "nmpc.k2"),
     ({"ts_s": 2.5}, "nmpc.ts_s"),
     ({"ts_s": 0}, "nmpc.ts_s"),
-    ({"n_fan_max_rpm": 0.0}, "nmpc.n_fan_max_rpm"),
-    ({"n_pump_min_rpm": 6000.0}, "nmpc.n_pump_max_rpm"),
     ({"d_pump_max_rpm": 0.0}, "nmpc.d_pump_max_rpm"),
     ({"mode": "quick"}, "nmpc.mode"),
     ({"prediction_horizon": 12.5}, "nmpc.prediction_horizon"),
@@ -56,3 +52,15 @@ def test_horizon_study_configurations_are_valid():
         cfg = validate_section(NMPCConfig, {"ts_s": float(ts), "prediction_horizon": p,
                                             "control_horizon": c}, section="nmpc")
         assert cfg.preview_s == ts * p
+
+
+@pytest.mark.parametrize("key", ("n_fan_min_rpm", "n_fan_max_rpm", "n_pump_min_rpm",
+                                 "n_pump_max_rpm"))
+def test_actuator_ranges_in_nmpc_say_where_they_moved(key):
+    # The actuator ranges have one owner, [actuators]; an old [nmpc] key is a one-line error
+    # naming the key and the section it moved to.
+    with pytest.raises(InputError) as err:
+        validate_section(NMPCConfig, {key: 5000.0}, source="run.toml", section="nmpc")
+    msg = str(err.value)
+    assert "\n" not in msg and msg.startswith("run.toml: ")
+    assert key in msg and "[actuators]" in msg

@@ -107,21 +107,23 @@ def test_gradient_exact_and_hessian_close_to_exact(problem, preview, rng):
     d = problem.disturbance_grid(preview)
     x0 = np.array([85.0, 75.0, 70.0, 54.0, 50.0])
     w = problem.to_w(np.array([[1800.0, 4000.0]] * problem.c))
-    j, g, h = (np.asarray(v) for v in fn.sqp(w, x0, d))
-    hess_ad = np.asarray(ca.Function("h", [fn.w, fn.x0, fn.d],
-                                     [ca.hessian(fn.j, fn.w)[0]])(w, x0, d))
-    j_ref, g_ref = (np.asarray(v) for v in fn.grad(w, x0, d))
+    args = problem.args(w, x0, d)
+    j, g, h = (np.asarray(v) for v in fn.sqp(*args))
+    hess_ad = np.asarray(ca.Function("h", [fn.w, fn.x0, fn.d, fn.p, fn.q],
+                                     [ca.hessian(fn.j, fn.w)[0]])(*args))
+    j_ref, g_ref = (np.asarray(v) for v in fn.grad(*args))
     assert j.item() == pytest.approx(j_ref.item(), rel=1e-12)
     np.testing.assert_allclose(g.ravel(), g_ref.ravel(), rtol=1e-8, atol=1e-8)
     step = 1e-6
-    fd = [(float(fn.cost(w + step * e, x0, d)) - float(fn.cost(w - step * e, x0, d))) / (2 * step)
+    fd = [(problem.cost_rpm(problem.to_rpm(w + step * e), x0, preview)
+           - problem.cost_rpm(problem.to_rpm(w - step * e), x0, preview)) / (2 * step)
           for e in np.eye(problem.n_w)]
     np.testing.assert_allclose(g.ravel(), fd, rtol=1e-5, atol=1e-3)
     # Only the state-state curvature of the intervals is left out (and the energy's fan
     # corner floored, inactive here): within 0.5 % of AD's exact Hessian.
     assert np.linalg.norm(h - hess_ad) < 5e-3 * np.linalg.norm(hess_ad)
     # The reference solver's Hessian is the exact one.
-    h_exact = np.asarray(fn.sqp_exact(w, x0, d)[2])
+    h_exact = np.asarray(fn.sqp_exact(*args)[2])
     np.testing.assert_allclose(h_exact, hess_ad, rtol=1e-7, atol=1e-6 * np.abs(hess_ad).max())
 
 
@@ -149,15 +151,22 @@ def test_projection_gives_a_feasible_plan(problem, rng):
 
 
 def test_native_calls_match_casadi(problem, preview):
-    # The ctypes path (preallocated buffers, column-major layout) gives CasADi's own numbers.
-    from truckcool.control.nmpc.native import NativeFunction
+    # The ctypes path (preallocated buffers, column-major layout, parameters bound once)
+    # gives CasADi's own numbers.
+    from truckcool.buffered import BufferedFunction
     fn = problem.functions
     d = problem.disturbance_grid(preview)
     x0 = np.array([85.0, 75.0, 70.0, 54.0, 50.0])
     w = np.linspace(0.1, 0.9, problem.n_w)
-    native = NativeFunction(fn.sqp)
-    for got, want in zip(native(w, x0, d), fn.sqp(w, x0, d), strict=True):
-        np.testing.assert_allclose(got.reshape(np.asarray(want).shape), np.asarray(want),
-                                   rtol=1e-12, atol=1e-9)
-    xs = NativeFunction(fn.predict)(w, x0, d)[0]
-    np.testing.assert_allclose(xs, np.asarray(fn.predict(w, x0, d)), rtol=1e-12)
+    fixed = {3: problem.p_circuit, 4: problem.q_settings}
+    native = BufferedFunction(fn.sqp, fixed)
+    assert native.native
+    got = native(w, x0, d)
+    want = fn.sqp(*problem.args(w, x0, d))
+    np.testing.assert_allclose(got[0], np.asarray(want[0]).ravel(), rtol=1e-12)
+    np.testing.assert_allclose(got[1], np.asarray(want[1]).ravel(), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(native.matrix(2), np.asarray(want[2]), rtol=1e-12, atol=1e-9)
+    predict = BufferedFunction(fn.predict, fixed)
+    predict(w, x0, d)
+    np.testing.assert_allclose(predict.matrix(0), np.asarray(fn.predict(*problem.args(w, x0, d))),
+                               rtol=1e-12)

@@ -1,9 +1,10 @@
 """Discrete extended Kalman filter of the MT circuit on the shared CasADi model.
 
-Prediction: the plant's own 4th-order Rosenbrock 1 s step (:func:`rosenbrock_step_expr` on
-:func:`truckcool.thermal.model`), one per applied 1 s input, with its exact state Jacobian
-``F = d x_next / d x`` from CasADi's algorithmic differentiation in the same compiled
-function (:func:`truckcool.codegen.compiled`, called through zero-copy buffers). Covariance
+Prediction: the plant's own 4th-order Rosenbrock 1 s step
+(:func:`truckcool.thermal.integrator.substeps_expr` on :func:`truckcool.thermal.model`), one per
+applied 1 s input, with its exact state Jacobian ``F = d x_next / d x`` from CasADi's
+algorithmic differentiation in the same compiled function (called through
+:class:`truckcool.buffered.BufferedFunction`). Covariance
 ``P <- F P F^T + Q dt``. Correction with the sensor model (:mod:`.sensors`) in Joseph form,
 ``P <- (I - K H) P (I - K H)^T + K R K^T``, which keeps P symmetric positive definite where the
 textbook ``(I - K H) P`` loses symmetry to rounding. The filter's parameters may differ from
@@ -21,13 +22,14 @@ import numpy as np
 import pandas as pd
 from pydantic import Field, field_validator
 
+from truckcool.buffered import BufferedFunction
 from truckcool.codegen import compiled
 from truckcool.errors import InputError
 from truckcool.estimation.base import Estimator
 from truckcool.estimation.sensors import R_FLOOR_K, SensorModel, SensorSettings, sensor_settings
 from truckcool.params import CircuitParams, Params, ParamsBase, quantity, validate_section
 from truckcool.thermal import N_U, N_X, STATE_NAMES, model
-from truckcool.thermal.integrator import rosenbrock_step_expr
+from truckcool.thermal.integrator import substeps_expr
 
 EKF_SOURCE = "engineering assumption (see the field's description)"
 
@@ -120,12 +122,12 @@ def ekf_settings(data: dict[str, Any] | None = None, *, source: str = "<estimato
     return validate_section(EKFSettings, data, source=source, section="estimator")
 
 
+@lru_cache(maxsize=1)
 def _step_with_jacobian_sx() -> ca.Function:
-    m = model()
     x = ca.SX.sym("x", N_X)
     u = ca.SX.sym("u", N_U)
-    p = ca.SX.sym("p", m.p.numel())
-    x_next = rosenbrock_step_expr(m.f, m.jac_x, x, u, p, 1.0)
+    p = ca.SX.sym("p", model().p.numel())
+    x_next = substeps_expr(x, u, p, 1.0, 1)
     jac = ca.densify(ca.jacobian(x_next, x))
     return ca.Function("ekf_step_1s", [x, u, p], [x_next, jac], ["x", "u", "p"], ["x_next", "F"])
 
@@ -137,12 +139,7 @@ def step_with_jacobian() -> ca.Function:
 
 
 @lru_cache(maxsize=1)
-def predict_function() -> ca.Function:
-    """Compiled EKF prediction over 1 s: ``(x, P, u, p, q) -> (x_next, F P F^T + diag(q))``.
-
-    The step and its Jacobian are those of :func:`step_with_jacobian` (inlined), so the
-    covariance propagation runs in the same native call instead of numpy's small-matrix calls.
-    """
+def _predict_sx() -> ca.Function:
     x = ca.SX.sym("x", N_X)
     pc = ca.SX.sym("P", N_X, N_X)
     u = ca.SX.sym("u", N_U)
@@ -151,17 +148,22 @@ def predict_function() -> ca.Function:
     x_next, f = _step_with_jacobian_sx()(x, u, p)
     p_next = f @ pc @ f.T + ca.diag(q)
     p_next = 0.5 * (p_next + p_next.T)
-    return compiled(ca.Function("ekf_predict_1s", [x, pc, u, p, q], [x_next, ca.densify(p_next)],
-                                ["x", "P", "u", "p", "q"], ["x_next", "P_next"]))
+    return ca.Function("ekf_predict_1s", [x, pc, u, p, q], [x_next, ca.densify(p_next)],
+                       ["x", "P", "u", "p", "q"], ["x_next", "P_next"])
+
+
+@lru_cache(maxsize=1)
+def predict_function() -> ca.Function:
+    """Compiled EKF prediction over 1 s: ``(x, P, u, p, q) -> (x_next, F P F^T + diag(q))``.
+
+    The step and its Jacobian are those of :func:`step_with_jacobian` (inlined), so the
+    covariance propagation runs in the same native call instead of numpy's small-matrix calls.
+    """
+    return compiled(_predict_sx())
 
 
 @lru_cache(maxsize=32)
-def correct_function(indices: tuple[int, ...]) -> ca.Function:
-    """Compiled Joseph-form correction for the sensors at ``indices``:
-    ``(x, P, y, r) -> (x + K e, (I - K H) P (I - K H)^T + r K K^T, e^T S^-1 e)`` with the
-    innovation ``e = y - H x`` and its covariance ``S = H P H^T + r I``; the last output is the
-    normalised innovation squared (NIS), whose mean is the number of sensors for a consistent
-    filter."""
+def _correct_sx(indices: tuple[int, ...]) -> ca.Function:
     n_y = len(indices)
     h = np.zeros((n_y, N_X))
     h[np.arange(n_y), list(indices)] = 1.0
@@ -179,42 +181,32 @@ def correct_function(indices: tuple[int, ...]) -> ca.Function:
     p_new = a @ pc @ a.T + r * (k @ k.T)
     p_new = 0.5 * (p_new + p_new.T)
     name = "ekf_correct_" + "".join(str(i) for i in indices)
-    return compiled(ca.Function(name, [x, pc, y, r], [x_new, ca.densify(p_new), e.T @ s_inv @ e],
-                                ["x", "P", "y", "r"], ["x_new", "P_new", "nis"]))
+    return ca.Function(name, [x, pc, y, r], [x_new, ca.densify(p_new), e.T @ s_inv @ e],
+                       ["x", "P", "y", "r"], ["x_new", "P_new", "nis"])
 
 
-class _Buffered:
-    """Zero-copy repeated calls of a compiled function (the BufferedStep pattern): inputs and
-    outputs are numpy arrays bound once to the function's buffers."""
-
-    def __init__(self, fun: ca.Function, inputs: list[np.ndarray]):
-        self.inputs = [np.ascontiguousarray(a, dtype=float) for a in inputs]
-        self.outputs = [np.zeros(fun.nnz_out(i)) for i in range(fun.n_out())]
-        self._buf, self._eval = fun.buffer()
-        for i, arr in enumerate(self.inputs):
-            self._buf.set_arg(i, memoryview(arr))
-        for i, arr in enumerate(self.outputs):
-            self._buf.set_res(i, memoryview(arr))
-
-    def __call__(self, *args) -> list[np.ndarray]:
-        """Evaluate with new values of the first ``len(args)`` inputs; outputs are overwritten
-        by the next call (column-major for matrices)."""
-        for dst, src in zip(self.inputs, args, strict=False):
-            dst[:] = np.ravel(src, order="F")
-        self._eval()
-        return self.outputs
+@lru_cache(maxsize=32)
+def correct_function(indices: tuple[int, ...]) -> ca.Function:
+    """Compiled Joseph-form correction for the sensors at ``indices``:
+    ``(x, P, y, r) -> (x + K e, (I - K H) P (I - K H)^T + r K K^T, e^T S^-1 e)`` with the
+    innovation ``e = y - H x`` and its covariance ``S = H P H^T + r I``; the last output is the
+    normalised innovation squared (NIS), whose mean is the number of sensors for a consistent
+    filter."""
+    return compiled(_correct_sx(indices))
 
 
-class BufferedStepJacobian:
-    """Fast repeated calls of :func:`step_with_jacobian`."""
+def step_jacobian_stepper(p: np.ndarray):
+    """Fast repeated 1 s steps with their Jacobian: ``stepper(x, u) -> (x_next, F)``.
 
-    def __init__(self, p: np.ndarray):
-        self._call = _Buffered(step_with_jacobian(), [np.zeros(N_X), np.zeros(N_U), p])
+    The parameter vector ``p`` is bound once (:class:`truckcool.buffered.BufferedFunction`);
+    both results are views of buffers the next call overwrites.
+    """
+    call = BufferedFunction(_step_with_jacobian_sx(), {2: p})
 
-    def __call__(self, x, u) -> tuple[np.ndarray, np.ndarray]:
-        """(x_next, F); both views of buffers the next call overwrites."""
-        x_next, jac = self._call(x, u)
-        return x_next, jac.reshape(N_X, N_X, order="F")
+    def stepper(x, u) -> tuple[np.ndarray, np.ndarray]:
+        call(x, u)
+        return call.outputs[0], call.matrix(1)
+    return stepper
 
 
 class ExtendedKalmanFilter(Estimator):
@@ -236,12 +228,11 @@ class ExtendedKalmanFilter(Estimator):
             params = params.circuit
         self.circuit = params or CircuitParams()
         self._r_var = self.settings.r_std_k**2
-        self._predict_call = _Buffered(predict_function(), [
-            np.zeros(N_X), np.zeros(N_X * N_X), np.zeros(N_U), self.circuit.to_vector(),
-            np.asarray(self.settings.process_noise_k2_per_s, dtype=float)])
-        self._correct_call = _Buffered(correct_function(tuple(self.settings.sensors.indices)), [
-            np.zeros(N_X), np.zeros(N_X * N_X), np.zeros(len(self.settings.sensors.indices)),
-            np.array([self._r_var])])
+        self._predict_call = BufferedFunction(_predict_sx(), {
+            3: self.circuit.to_vector(),
+            4: np.asarray(self.settings.process_noise_k2_per_s, dtype=float)})
+        self._correct_call = BufferedFunction(
+            _correct_sx(tuple(self.settings.sensors.indices)), {3: np.array([self._r_var])})
         self._sensors: SensorModel | None = None
 
     # -- the Estimator interface -------------------------------------------------------------

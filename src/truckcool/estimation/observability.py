@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from truckcool.estimation.ekf import BufferedStepJacobian
+from truckcool.estimation.ekf import step_jacobian_stepper
 from truckcool.estimation.sensors import SensorSettings
 from truckcool.params import CircuitParams, Params
 from truckcool.thermal import N_X, STATE_NAMES
@@ -71,7 +71,7 @@ def observability(x_c, u, sensors: SensorSettings | None = None,
     sensors = sensors or SensorSettings()
     if isinstance(params, Params):
         params = params.circuit
-    step = BufferedStepJacobian((params or CircuitParams()).to_vector())
+    step = step_jacobian_stepper((params or CircuitParams()).to_vector())
     _, f = step(np.asarray(x_c, float), np.asarray(u, float))
     h = np.zeros((len(sensors.indices), N_X))
     h[np.arange(len(sensors.indices)), sensors.indices] = 1.0

@@ -2,7 +2,7 @@
 
 The identification simulates with the model every other part of truckcool uses: the CasADi
 right-hand side ``model().f`` and its Jacobian ``model().jac_x``, stepped with the 4th-order
-Rosenbrock scheme of :func:`truckcool.thermal.integrator.rosenbrock_step_expr`, the estimated
+Rosenbrock scheme of :func:`truckcool.thermal.integrator.substeps_expr`, the estimated
 parameters entering as a *symbolic* vector. One sample interval is one step function
 
     (x_k, S_k, u_k, theta) -> (x_{k+1}, S_{k+1}),   S_{k+1} = dF/dx S_k + dF/dtheta,
@@ -10,7 +10,8 @@ parameters entering as a *symbolic* vector. One sample interval is one step func
 the forward sensitivity recursion of the discrete map (so the Jacobian of the residuals is the
 exact derivative of what is simulated, not a finite difference). It is C-compiled through
 :func:`truckcool.codegen.compiled` and rolled over the record with ``mapaccum`` in cached
-chunks, like :class:`truckcool.thermal.Plant`.
+chunks, like :class:`truckcool.thermal.Plant`, evaluated straight into the caller's arrays
+(:class:`truckcool.buffered.BufferedFunction`).
 
 ``theta`` is normalised: physical value = ``theta * scale`` (scale = the Table 4 initial
 values), so all unknowns are of order one (a1_PHX is about 1e7..1e10 physically).
@@ -24,10 +25,11 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from truckcool.buffered import BufferedFunction
 from truckcool.codegen import compiled
 from truckcool.params import CircuitParams
-from truckcool.thermal.circuit import N_U, N_X, model
-from truckcool.thermal.integrator import rosenbrock_step_expr
+from truckcool.thermal.circuit import N_U, N_X
+from truckcool.thermal.integrator import substeps_expr
 
 MAX_SUBSTEP_S = 1.0
 """Largest Rosenbrock substep of the identification model (as the plant's default)."""
@@ -41,7 +43,6 @@ def _step_functions(names: tuple[str, ...], n_substeps: int, with_x0: bool = Fal
 
     With ``with_x0`` the sensitivity block has five more columns, d x / d x0 (unforced).
     """
-    m = model()
     all_names = CircuitParams.names()
     n_th = len(names)
     n_cols = n_th + (N_X if with_x0 else 0)
@@ -56,9 +57,7 @@ def _step_functions(names: tuple[str, ...], n_substeps: int, with_x0: bool = Fal
         entries[all_names.index(name)] = theta[k] * scale[k]
     p = ca.vertcat(*entries)
     dt = ca.SX.sym("dt")
-    xk = x
-    for _ in range(n_substeps):
-        xk = rosenbrock_step_expr(m.f, m.jac_x, xk, u, p, dt / n_substeps)
+    xk = substeps_expr(x, u, p, dt, n_substeps)
     forcing = ca.jacobian(xk, theta)
     if with_x0:
         forcing = ca.horzcat(forcing, ca.SX.zeros(N_X, N_X))
@@ -135,17 +134,15 @@ class TrajectoryModel:
         n_steps = inputs.shape[0] - 1
         for start in range(0, n_steps, _CHUNK):
             n = min(_CHUNK, n_steps - start)
-            roll = _roll(self.names, self.n_substeps, kind, n)
             # Evaluate straight into numpy memory (a CasADi matrix n_rows x n is, column-major,
             # a C-ordered numpy array n x n_rows): avoids DM conversions of 1e5-entry blocks.
-            buf, run = roll.buffer()
+            call = BufferedFunction(_roll(self.names, self.n_substeps, kind, n), compile=False)
             args = [np.ascontiguousarray(traj[start]), inputs[start:start + n]]
             args += [np.ascontiguousarray(np.broadcast_to(a, (n, a.size))) for a in fixed]
             for i, a in enumerate(args):
-                buf.set_arg(i, memoryview(a))
-            out = traj[start + 1:start + 1 + n]
-            buf.set_res(0, memoryview(out))
-            run()
+                call.bind_input(i, a)
+            call.bind_output(0, traj[start + 1:start + 1 + n])
+            call.evaluate()
         if not sensitivities:
             return traj
         # vec() is column-major: entry i + N_X * j of the tail is d x_i / d theta_j.

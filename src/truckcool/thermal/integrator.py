@@ -44,15 +44,45 @@ def rosenbrock_step_expr(f, jac_x, x, u, p, h):
     return x + B1 * g1 + B2 * g2 + B3 * g3 + B4 * g4
 
 
-def step_function(n_substeps: int, name: str = "circuit_step") -> ca.Function:
-    """``F(x, u, p, dt) -> x_next``: ``n_substeps`` Rosenbrock steps of dt / n_substeps each."""
+def substeps_expr(x, u, p, dt, n_substeps: int):
+    """``n_substeps`` Rosenbrock steps of ``dt / n_substeps`` each from ``x`` (expressions).
+
+    The one builder of a sample interval that the plant, the EKF, the identification and the
+    NMPC all step with.
+
+    Parameters
+    ----------
+    x : casadi.SX or casadi.MX, shape (5, 1)
+        State at the start of the interval.
+    u : casadi.SX or casadi.MX, shape (7, 1) or (7, n_substeps)
+        One input column held over the whole interval, or one column per substep.
+    p : casadi.SX, casadi.MX or casadi.DM, shape (n_p, 1)
+        Circuit parameter vector (:meth:`truckcool.params.CircuitParams.to_vector`).
+    dt : float or casadi expression
+        Interval length, s.
+    n_substeps : int
+        Number of equal substeps.
+
+    Returns
+    -------
+    The state at the end of the interval (an expression of the same kind as ``x``).
+    """
+    n_cols = u.shape[1]
+    if n_cols not in (1, n_substeps):
+        raise ValueError(f"u must have 1 or {n_substeps} columns, got {n_cols}")
     m = model()
-    x = ca.SX.sym("x", N_X)
-    u = ca.SX.sym("u", N_U)
-    p = ca.SX.sym("p", m.p.numel())
-    dt = ca.SX.sym("dt")
     h = dt / n_substeps
     xk = x
-    for _ in range(n_substeps):
-        xk = rosenbrock_step_expr(m.f, m.jac_x, xk, u, p, h)
+    for s in range(n_substeps):
+        xk = rosenbrock_step_expr(m.f, m.jac_x, xk, u if n_cols == 1 else u[:, s], p, h)
+    return xk
+
+
+def step_function(n_substeps: int, name: str = "circuit_step") -> ca.Function:
+    """``F(x, u, p, dt) -> x_next``: ``n_substeps`` Rosenbrock steps of dt / n_substeps each."""
+    x = ca.SX.sym("x", N_X)
+    u = ca.SX.sym("u", N_U)
+    p = ca.SX.sym("p", model().p.numel())
+    dt = ca.SX.sym("dt")
+    xk = substeps_expr(x, u, p, dt, n_substeps)
     return ca.Function(name, [x, u, p, dt], [xk], ["x", "u", "p", "dt"], ["x_next"])

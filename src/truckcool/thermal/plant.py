@@ -14,6 +14,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from truckcool.buffered import BufferedFunction
 from truckcool.codegen import compiled
 from truckcool.params import CircuitParams, Params
 from truckcool.thermal.circuit import N_U, N_X
@@ -24,8 +25,13 @@ DEFAULT_MAX_SUBSTEP_S = 1.0
 
 
 @lru_cache(maxsize=16)
+def _step_function(n_substeps: int) -> ca.Function:
+    return step_function(n_substeps, name=f"circuit_step_{n_substeps}")
+
+
+@lru_cache(maxsize=16)
 def _compiled_step(n_substeps: int) -> ca.Function:
-    return compiled(step_function(n_substeps, name=f"circuit_step_{n_substeps}"))
+    return compiled(_step_function(n_substeps))
 
 
 _CHUNK = 1024
@@ -34,32 +40,6 @@ _CHUNK = 1024
 @lru_cache(maxsize=64)
 def _roll(n_substeps: int, n_steps: int) -> ca.Function:
     return _compiled_step(n_substeps).mapaccum("roll", n_steps, [0], [0])
-
-
-class BufferedStep:
-    """Low-overhead repeated calls of one step function (CasADi's zero-copy buffers).
-
-    ``stepper(x, u)`` returns the next state in a buffer that the next call overwrites: copy it
-    if you keep it. About 30x cheaper per call than calling the Function with numpy arrays,
-    which is what a 1 s closed loop over a 9.7 h day needs.
-    """
-
-    def __init__(self, fun: ca.Function, p: np.ndarray, dt_s: float):
-        self._x = np.zeros(N_X)
-        self._u = np.zeros(N_U)
-        self._p = np.ascontiguousarray(p, dtype=float)
-        self._dt = np.array([float(dt_s)])
-        self._out = np.zeros(N_X)
-        self._buf, self._eval = fun.buffer()
-        for i, arr in enumerate((self._x, self._u, self._p, self._dt)):
-            self._buf.set_arg(i, memoryview(arr))
-        self._buf.set_res(0, memoryview(self._out))
-
-    def __call__(self, x, u) -> np.ndarray:
-        self._x[:] = x
-        self._u[:] = u
-        self._eval()
-        return self._out
 
 
 class Plant:
@@ -91,9 +71,16 @@ class Plant:
         """The compiled ``F(x, u, p, dt)`` used for intervals of ``dt_s``."""
         return _compiled_step(self.substeps(dt_s))
 
-    def stepper(self, dt_s: float) -> BufferedStep:
-        """A fast repeated stepper for intervals of ``dt_s`` (see :class:`BufferedStep`)."""
-        return BufferedStep(self.step_function(dt_s), np.asarray(self.p).ravel(), dt_s)
+    def stepper(self, dt_s: float):
+        """A fast repeated stepper ``stepper(x, u) -> x_next`` for intervals of ``dt_s``.
+
+        The parameters and ``dt_s`` are bound once (:class:`truckcool.buffered.BufferedFunction`,
+        compiled code through ctypes), about 30x cheaper per call than :meth:`step`, which is
+        what a 1 s closed loop over a 9.7 h day needs. The returned state is a buffer that the
+        next call overwrites: copy it if you keep it.
+        """
+        fixed = {2: np.asarray(self.p).ravel(), 3: np.array([float(dt_s)])}
+        return BufferedFunction(_step_function(self.substeps(dt_s)), fixed).single(0)
 
     def step(self, x, u, dt_s: float) -> np.ndarray:
         """State after ``dt_s`` seconds with the input ``u`` held constant."""

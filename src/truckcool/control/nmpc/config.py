@@ -1,22 +1,26 @@
 """Settings of the NMPC (paper Tables 8-9 and the solver choice), validated once.
 
-Every number of the optimal control problem (sample time, horizons, weights, reference, bounds,
-rate limits) and of the solvers (mode, substeps, tolerances) lives in :class:`NMPCConfig`; a TOML
+Every number of the optimal control problem (sample time, horizons, weights, reference, rate
+limits) and of the solvers (mode, substeps, tolerances) lives in :class:`NMPCConfig`; the
+actuator ranges that bound the moves are the actuators' own
+(:class:`truckcool.params.ActuatorParams`, ``[actuators]``). A TOML
 ``[nmpc]`` table is turned into one by :func:`truckcool.params.validate_section`, so a typo or a
 non-physical value is a one-line :class:`~truckcool.errors.InputError`.
 """
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import Field, ValidationInfo, field_validator
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from truckcool.params import ParamsBase, quantity
 
 TABLE_8 = "paper Table 8"
 TABLE_9 = "paper Table 9"
 SOLVER = "truckcool solver setting (not in the paper)"
+MOVED_TO_ACTUATORS = ("n_fan_min_rpm", "n_fan_max_rpm", "n_pump_min_rpm", "n_pump_max_rpm")
+"""Former [nmpc] keys: the actuator ranges have one owner, :class:`truckcool.params.ActuatorParams`."""
 
 
 def _setting(default: int, doc: str, **bounds: int):
@@ -27,8 +31,9 @@ def _setting(default: int, doc: str, **bounds: int):
 class NMPCConfig(ParamsBase):
     """NMPC problem and solver settings (paper Eqs. 35-36, Tables 8-9).
 
-    Fields are validated in the order written, so the cross checks (control horizon not longer
-    than the prediction horizon, upper bounds above lower bounds) name the later field.
+    Fields are validated in the order written, so the cross check (control horizon not longer
+    than the prediction horizon) names the later field. The actuator ranges are not here but
+    in :class:`truckcool.params.ActuatorParams`; setting one here is an error that says so.
     """
 
     ts_s: float = quantity(10.0, "s", TABLE_8, "Sample time T_s; a whole number of seconds "
@@ -45,13 +50,6 @@ class NMPCConfig(ParamsBase):
                          "T_s (P_pump + P_fan) per step.", ge=0)
     t_ref_c: float = quantity(48.0, "degC", "paper Eq. 36", "Coolant temperature T_cl1 above "
                               "which the violation penalty acts.", gt=-50, lt=150)
-    n_fan_min_rpm: float = quantity(0.0, "rpm", TABLE_9, "Lowest fan speed.", ge=0)
-    n_fan_max_rpm: float = quantity(2570.0, "rpm", TABLE_9, "Highest fan speed.", gt=0,
-                                   validate_default=True)
-    n_pump_min_rpm: float = quantity(1400.0, "rpm", TABLE_9, "Lowest pump speed (20 % of "
-                                     "7000 rpm, no hot spots).", ge=0)
-    n_pump_max_rpm: float = quantity(5600.0, "rpm", TABLE_9, "Highest pump speed (80 %, "
-                                     "circuit pressure limit).", gt=0, validate_default=True)
     d_fan_max_rpm: float = quantity(514.0, "rpm/step", TABLE_9, "Largest fan speed change "
                                     "per step, either direction.", gt=0)
     d_pump_max_rpm: float = quantity(1400.0, "rpm/step", TABLE_9, "Largest pump speed "
@@ -72,6 +70,16 @@ class NMPCConfig(ParamsBase):
                                 gt=0, lt=1)
     ipopt_max_iter: int = _setting(1000, "IPOPT iteration limit of the reference mode.", ge=1)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _ranges_moved(cls, data: Any) -> Any:
+        if isinstance(data, dict):
+            for key in MOVED_TO_ACTUATORS:
+                if key in data:
+                    raise ValueError(f"'{key}' is no longer an [nmpc] key: the actuator ranges "
+                                     f"moved to [actuators] (set {key} there)")
+        return data
+
     @field_validator("ts_s")
     @classmethod
     def _whole_seconds(cls, v: float) -> float:
@@ -85,15 +93,6 @@ class NMPCConfig(ParamsBase):
         p = info.data.get("prediction_horizon")
         if p is not None and v > p:
             raise ValueError(f"must not exceed prediction_horizon ({p})")
-        return v
-
-    @field_validator("n_fan_max_rpm", "n_pump_max_rpm")
-    @classmethod
-    def _max_above_min(cls, v: float, info: ValidationInfo) -> float:
-        low_name = info.field_name.replace("_max_", "_min_")
-        low = info.data.get(low_name)
-        if low is not None and v <= low:
-            raise ValueError(f"must be above {low_name} ({low})")
         return v
 
     @property

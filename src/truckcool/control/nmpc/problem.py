@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
+from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
@@ -34,27 +36,48 @@ import numpy as np
 from truckcool.actuators import fan_power_expr, pump_power_expr
 from truckcool.control.base import DISTURBANCE_NAMES
 from truckcool.control.nmpc.config import NMPCConfig
-from truckcool.params import Params
+from truckcool.params import ActuatorParams, Params
 from truckcool.thermal import model
 from truckcool.thermal.circuit import N_X
-from truckcool.thermal.integrator import rosenbrock_step_expr
+from truckcool.thermal.integrator import substeps_expr
 
 T_CL1 = 3  # index of T_cl1 in the state
 N_D = len(DISTURBANCE_NAMES)
 FAN, PUMP = 0, 1
 
 
+SETTINGS_NAMES: tuple[str, ...] = (
+    "k1", "k2", "t_ref_c", "n_fan_min_rpm", "n_pump_min_rpm", "fan_range_rpm", "pump_range_rpm",
+    "fan_c3_w", "fan_c2_w", "fan_c1_w", "fan_sets", "n_fan_rated_rpm", "pump_c1_w_per_rpm",
+    "pump_c3_w_per_rpm3")
+"""Layout of the settings vector ``q``, the OCP's runtime input besides the circuit parameters
+``p``: the weights and reference, the actuator ranges that scale the variables, and the
+:class:`~truckcool.params.ActuatorParams` fields of the power expressions."""
+_POWER_FIELDS = SETTINGS_NAMES[7:]
+
+
+def settings_vector(config: NMPCConfig, actuators: ActuatorParams) -> np.ndarray:
+    """The settings vector ``q`` (layout :data:`SETTINGS_NAMES`) of a configuration."""
+    lb, ub = actuators.lb_rpm, actuators.ub_rpm
+    rng = ub - lb
+    return np.array([config.k1, config.k2, config.t_ref_c, lb[FAN], lb[PUMP], rng[FAN],
+                     rng[PUMP], *(float(getattr(actuators, n)) for n in _POWER_FIELDS)])
+
+
 @dataclass(frozen=True)
 class OCPFunctions:
-    """CasADi functions of the condensed problem; all take ``(w, x0, d)``.
+    """CasADi functions of the condensed problem; all take ``(w, x0, d, p, q)``.
 
-    ``d`` is the (5, p * substeps) disturbance grid. ``cost -> J``; ``grad -> (J, grad J)``
-    (reverse mode); ``sqp -> (J, grad J, H)`` with H the Hessian less the state-state
-    curvature of the intervals (see :meth:`NMPCProblem._build`) and with the energy's diagonal
-    floored at zero (the fan polynomial is concave below 8.7 % speed); ``sqp_exact`` the
-    same with the exact Hessian (full interval curvature, energy not floored); ``predict -> X``
-    (5, p + 1) on the T_s grid; ``phi(x, d_i, u_i)`` one sample interval (for peers that build
-    their own transcription); ``w, x0, d, j``: the symbols and the cost expression.
+    ``d`` is the (5, p * substeps) disturbance grid, ``p`` the controller model's circuit
+    parameter vector (:meth:`~truckcool.params.CircuitParams.to_vector`), ``q`` the settings
+    vector (:func:`settings_vector`): runtime inputs, so one build serves every parameter set,
+    weight and actuator range of a structure. ``cost -> J``; ``grad -> (J, grad J)`` (reverse
+    mode); ``sqp -> (J, grad J, H)`` with H the Hessian less the state-state curvature of the
+    intervals (see :func:`ocp_functions`) and with the energy's diagonal floored at zero (the
+    fan polynomial is concave below 8.7 % speed); ``sqp_exact`` the same with the exact Hessian
+    (full interval curvature, energy not floored); ``predict -> X`` (5, p + 1) on the T_s grid;
+    ``phi(x, d_i, u_i, p)`` one sample interval (for peers that build their own
+    transcription); ``w, x0, d, p, q, j``: the symbols and the cost expression.
     """
 
     cost: ca.Function
@@ -66,6 +89,8 @@ class OCPFunctions:
     w: ca.MX
     x0: ca.MX
     d: ca.MX
+    p: ca.MX
+    q: ca.MX
     j: ca.MX
 
 
@@ -75,9 +100,14 @@ class NMPCProblem:
     Parameters
     ----------
     config : NMPCConfig
-        Horizons, weights, bounds, rates, substeps.
+        Horizons, weights, rates, substeps.
     params : Params
-        The controller's model parameters (may differ from the plant's).
+        The controller's model parameters (may differ from the plant's) and the actuators
+        (their ranges bound and scale the moves).
+
+    The CasADi functions depend only on the structure (T_s, horizons, substeps) and are shared
+    by every problem of that structure (:func:`ocp_functions`); the parameters and settings
+    are their inputs ``p`` (:attr:`p_circuit`) and ``q`` (:attr:`q_settings`).
     """
 
     def __init__(self, config: NMPCConfig | None = None, params: Params | None = None):
@@ -89,13 +119,26 @@ class NMPCProblem:
         self.n_sub = cfg.prediction_substeps
         self.n_w = 2 * self.c
         self.preview_s = cfg.preview_s
-        self.lb_rpm = np.array([cfg.n_fan_min_rpm, cfg.n_pump_min_rpm])
-        self.ub_rpm = np.array([cfg.n_fan_max_rpm, cfg.n_pump_max_rpm])
+        act = self.params.actuators
+        self.lb_rpm = act.lb_rpm
+        self.ub_rpm = act.ub_rpm
         self.range_rpm = self.ub_rpm - self.lb_rpm
         self.rate_rpm = np.array([cfg.d_fan_max_rpm, cfg.d_pump_max_rpm])
         self.averaging = _averaging_matrix(cfg.ts_s, self.p, self.n_sub, self.preview_s)
         self.a_rate, self.rate_w = self._rate_constraints()
-        self.functions = self._build()
+        self.p_circuit = self.params.circuit.to_vector()
+        self.q_settings = settings_vector(cfg, act)
+        self.functions = ocp_functions(*self.structure)
+
+    @property
+    def structure(self) -> tuple[float, int, int, int]:
+        """What the compiled functions depend on: (ts_s, prediction_horizon, control_horizon,
+        prediction_substeps)."""
+        return (float(self.config.ts_s), self.p, self.c, self.n_sub)
+
+    def args(self, w, x0, d) -> tuple:
+        """The full argument tuple ``(w, x0, d, p, q)`` of the OCP functions."""
+        return (w, x0, d, self.p_circuit, self.q_settings)
 
     # ----- scaling and layout
     def to_rpm(self, w: np.ndarray) -> np.ndarray:
@@ -120,15 +163,7 @@ class NMPCProblem:
     # ----- constraints
     def _rate_constraints(self) -> tuple[np.ndarray, np.ndarray]:
         """A with rows w_j - w_{j-1} (j = 1..c-1, both actuators) and its scaled bound."""
-        rows = []
-        for j in range(1, self.c):
-            for a in (FAN, PUMP):
-                r = np.zeros(self.n_w)
-                r[2 * j + a], r[2 * (j - 1) + a] = 1.0, -1.0
-                rows.append(r)
-        a_mat = np.array(rows).reshape(-1, self.n_w)
-        bound = np.tile(self.rate_rpm / self.range_rpm, self.c - 1)
-        return a_mat, bound
+        return rate_matrix(self.c), np.tile(self.rate_rpm / self.range_rpm, self.c - 1)
 
     def first_move_box(self, last_rpm) -> tuple[np.ndarray, np.ndarray]:
         """Scaled (lower, upper) bounds of all moves; the first one rate-limited from ``last_rpm``.
@@ -165,147 +200,168 @@ class NMPCProblem:
         ok_rate = np.all(np.abs(self.a_rate @ w) <= self.rate_w + tol)
         return bool(np.all(np.isfinite(w)) and ok_box and ok_rate)
 
-    # ----- symbolic problem
-    def _interval_functions(self) -> tuple[ca.Function, ...]:
-        """One sample interval (substeps with their own disturbances, the move held).
-
-        ``phi(x, d, u) -> x_next``, ``phi_jac(x, d, u) -> (x_next, [dx_next/dx,
-        dx_next/du])``, ``phi_hess(x, d, u, lam) -> d2(lam' x_next)/d(x, u)du`` (7 x 2) and
-        ``phi_hess_full`` (7 x 7), SX. The whole horizon calls these p times, so generated code holds one
-        copy of the interval and the compile stays short.
-        """
-        m = model()
-        pvec = ca.DM(self.params.circuit.to_vector())
-        x = ca.SX.sym("x", N_X)
-        d = ca.SX.sym("d", N_D, self.n_sub)
-        u = ca.SX.sym("u", 2)
-        h = self.config.ts_s / self.n_sub
-        xk = x
-        for s in range(self.n_sub):
-            xk = rosenbrock_step_expr(m.f, m.jac_x, xk, ca.vertcat(d[:, s], u), pvec, h)
-        opts = {"cse": True}
-        z = ca.vertcat(x, u)
-        phi = ca.Function("nmpc_phi", [x, d, u], [xk], opts)
-        phi_jac = ca.Function("nmpc_phi_jac", [x, d, u], [xk, ca.jacobian(xk, z)], opts)
-        lam = ca.SX.sym("lam", N_X)
-        # Columns of d2(lam' phi)/dz2 along u only (forward-over-reverse in 2 directions, a
-        # third of the full 7 x 7 Hessian's cost); the state-state block is left out.
-        hess_zu = ca.jacobian(ca.gradient(ca.dot(lam, xk), z), u)
-        phi_hess = ca.Function("nmpc_phi_hess_zu", [x, d, u, lam], [ca.densify(hess_zu)], opts)
-        hess_full = ca.hessian(ca.dot(lam, xk), z)[0]
-        phi_hess_full = ca.Function("nmpc_phi_hess", [x, d, u, lam], [ca.densify(hess_full)],
-                                    opts)
-        return phi, phi_jac, phi_hess, phi_hess_full
-
-    def _energy_function(self) -> ca.Function:
-        """``energy(w) -> (E, grad E, diag Hessian floored at 0, diag Hessian)``: the K2 term."""
-        cfg, act = self.config, self.params.actuators
-        w = ca.SX.sym("w", self.n_w)
-        # Term i takes the move of step min(i, c-1); terms c-1..p all take the held move.
-        counts = [1.0] * (self.c - 1) + [float(self.p - self.c + 2)]
-        energy = 0
-        for j in range(self.c):
-            n_fan = self.lb_rpm[FAN] + w[2 * j] * self.range_rpm[FAN]
-            n_pump = self.lb_rpm[PUMP] + w[2 * j + 1] * self.range_rpm[PUMP]
-            power_w = fan_power_expr(n_fan, act) + pump_power_expr(n_pump, act)
-            energy += counts[j] * cfg.k2 * cfg.ts_s * power_w
-        # Separable per variable, so the Hessian is diagonal; floored at zero because the fan
-        # polynomial is concave below 8.7 % speed and the QP must stay convex.
-        h_diag = ca.diag(ca.hessian(energy, w)[0])
-        return ca.Function("nmpc_energy", [w], [energy, ca.gradient(energy, w),
-                                                ca.fmax(h_diag, 0), h_diag])
-
-    def _build(self) -> OCPFunctions:
-        cfg = self.config
-        phi, phi_jac, phi_hess, phi_hess_full = self._interval_functions()
-        energy_fn = self._energy_function()
-        w = ca.MX.sym("w", self.n_w)
-        x0 = ca.MX.sym("x0", N_X)
-        d = ca.MX.sym("d", N_D, self.p * self.n_sub)
-        rng = ca.DM(self.range_rpm)
-        lb = ca.DM(self.lb_rpm)
-        k1, t_ref = cfg.k1, cfg.t_ref_c
-
-        def move(i):
-            j = min(i, self.c - 1)
-            select = ca.DM(2, self.n_w)  # du_i/dw
-            select[0, 2 * j], select[1, 2 * j + 1] = rng[0], rng[1]
-            return lb + w[2 * j:2 * j + 2] * rng, select
-
-        def d_of(i):
-            return d[:, i * self.n_sub:(i + 1) * self.n_sub]
-
-        e_val, e_grad, e_hess, e_hess_exact = energy_fn(w)
-        # Cost alone (line search, prediction, IPOPT).
-        x, xs = x0, [x0]
-        for i in range(self.p):
-            x = phi(x, d_of(i), move(i)[0])
-            xs.append(x)
-        xs = ca.horzcat(*xs)
-        j_total = k1 * ca.sumsqr(ca.fmax(xs[T_CL1, :] - t_ref, 0)) + e_val
-
-        # Cost, exact gradient and Hessian by forward sensitivities and a backward adjoint
-        # sweep: with x_{i+1} = phi_i(x_i, u_i), S_i = dx_i/dw, Z_i = [S_i; du_i/dw] and
-        # mu_i = dJ_T/dx_i (mu_i = grad l_i + A_i' mu_{i+1}),
-        # d2J_T/dw2 = sum_i 2 K1 [T_i > ref] S_i[T]' S_i[T]
-        #           + sum_i Z_i' d2(mu_{i+1}' phi_i)/dz2 Z_i   (the second-order part).
-        # Of d2(mu' phi)/dz2 only the blocks involving u are formed: the state-state block
-        # (temperature-dependent properties) is below 0.1 % of the Hessian (tests) and would
-        # triple the cost. The gradient is exact, so the SQP's fixed point is too.
-        x, s_mat = x0, ca.MX(N_X, self.n_w)
-        states, sens, a_mats, z_mats = [x0], [s_mat], [], []
-        for i in range(self.p):
-            u_i, du_dw = move(i)
-            z_mats.append(ca.vertcat(s_mat, du_dw))
-            x, jac = phi_jac(x, d_of(i), u_i)
-            a_mats.append(jac[:, :N_X])
-            s_mat = jac[:, :N_X] @ s_mat + jac[:, N_X:] @ du_dw
-            states.append(x)
-            sens.append(s_mat)
-        e_t = ca.DM.zeros(N_X)
-        e_t[T_CL1] = 1
-        j_t, hess, hess_exact = 0, ca.diag(e_hess), ca.diag(e_hess_exact)
-        mu = ca.MX.zeros(N_X)
-        for i in range(self.p, -1, -1):
-            excess = ca.fmax(states[i][T_CL1] - t_ref, 0)
-            j_t += k1 * excess**2
-            if i == 0:
-                break  # the measured state: constant
-            grad_l = 2 * k1 * excess * e_t
-            mu = grad_l if i == self.p else grad_l + a_mats[i].T @ mu
-            row = sens[i][T_CL1, :]
-            gn = 2 * k1 * (states[i][T_CL1] > t_ref) * (row.T @ row)
-            z_i, du_dw = z_mats[i - 1], move(i - 1)[1]
-            args_i = (states[i - 1], d_of(i - 1), move(i - 1)[0], mu)
-            h_zu = phi_hess(*args_i)  # (7, 2)
-            cross = z_i.T @ h_zu @ du_dw
-            hess += gn + cross + cross.T - du_dw.T @ h_zu[N_X:, :] @ du_dw
-            hess_exact += gn + z_i.T @ phi_hess_full(*args_i) @ z_i
-        grad = e_grad + 2 * k1 * ca.sum2(ca.horzcat(*[
-            ca.fmax(states[i][T_CL1] - t_ref, 0) * sens[i][T_CL1, :].T
-            for i in range(1, self.p + 1)]))
-        args, names = [w, x0, d], ["w", "x0", "d"]
-        return OCPFunctions(
-            cost=ca.Function("nmpc_cost", args, [j_total], names, ["j"]),
-            grad=ca.Function("nmpc_grad", args, [j_total, ca.gradient(j_total, w)], names,
-                             ["j", "g"]),
-            sqp=ca.Function("nmpc_sqp", args, [j_t + e_val, grad, ca.densify(hess)], names,
-                            ["j", "g", "h"]),
-            sqp_exact=ca.Function("nmpc_sqp_exact", args, [j_t + e_val, grad,
-                                                            ca.densify(hess_exact)],
-                                  names, ["j", "g", "h"]),
-            predict=ca.Function("nmpc_predict", args, [xs], names, ["x"]),
-            phi=phi, w=w, x0=x0, d=d, j=j_total,
-        )
-
     def cost_rpm(self, moves_rpm, x0, preview) -> float:
         """The cost J of moves (c, 2) in rpm from state ``x0`` with a 1 Hz ``preview``."""
-        return float(self.functions.cost(self.to_w(moves_rpm), x0, self.disturbance_grid(preview)))
+        return float(self.functions.cost(*self.args(self.to_w(moves_rpm), x0,
+                                                    self.disturbance_grid(preview))))
 
     def predict_rpm(self, moves_rpm, x0, preview) -> np.ndarray:
         """Predicted states (p + 1, 5) on the T_s grid for moves (c, 2) in rpm."""
-        out = self.functions.predict(self.to_w(moves_rpm), x0, self.disturbance_grid(preview))
+        out = self.functions.predict(*self.args(self.to_w(moves_rpm), x0,
+                                                self.disturbance_grid(preview)))
         return np.asarray(out).T
+
+
+# ----- symbolic problem: built once per structure
+@lru_cache(maxsize=8)
+def _interval_functions(ts_s: float, n_sub: int) -> tuple[ca.Function, ...]:
+    """One sample interval (substeps with their own disturbances, the move held).
+
+    ``phi(x, d, u, p) -> x_next``, ``phi_jac(x, d, u, p) -> (x_next, [dx_next/dx,
+    dx_next/du])``, ``phi_hess(x, d, u, p, lam) -> d2(lam' x_next)/d(x, u)du`` (7 x 2) and
+    ``phi_hess_full`` (7 x 7), SX. The whole horizon calls these p times, so generated code
+    holds one copy of the interval and the compile stays short.
+    """
+    x = ca.SX.sym("x", N_X)
+    d = ca.SX.sym("d", N_D, n_sub)
+    u = ca.SX.sym("u", 2)
+    p = ca.SX.sym("p", model().p.numel())
+    xk = substeps_expr(x, ca.vertcat(d, ca.repmat(u, 1, n_sub)), p, ts_s, n_sub)
+    opts = {"cse": True}
+    z = ca.vertcat(x, u)
+    phi = ca.Function("nmpc_phi", [x, d, u, p], [xk], opts)
+    phi_jac = ca.Function("nmpc_phi_jac", [x, d, u, p], [xk, ca.jacobian(xk, z)], opts)
+    lam = ca.SX.sym("lam", N_X)
+    # Columns of d2(lam' phi)/dz2 along u only (forward-over-reverse in 2 directions, a
+    # third of the full 7 x 7 Hessian's cost); the state-state block is left out.
+    hess_zu = ca.jacobian(ca.gradient(ca.dot(lam, xk), z), u)
+    phi_hess = ca.Function("nmpc_phi_hess_zu", [x, d, u, p, lam], [ca.densify(hess_zu)], opts)
+    hess_full = ca.hessian(ca.dot(lam, xk), z)[0]
+    phi_hess_full = ca.Function("nmpc_phi_hess", [x, d, u, p, lam], [ca.densify(hess_full)],
+                                opts)
+    return phi, phi_jac, phi_hess, phi_hess_full
+
+
+def _energy_function(ts_s: float, p: int, c: int) -> ca.Function:
+    """``energy(w, q) -> (E, grad E, diag Hessian floored at 0, diag Hessian)``: the K2 term."""
+    n_w = 2 * c
+    w = ca.SX.sym("w", n_w)
+    q = ca.SX.sym("q", len(SETTINGS_NAMES))
+    k2, lb, rng = q[1], q[3:5], q[5:7]
+    act = SimpleNamespace(**{n: q[SETTINGS_NAMES.index(n)] for n in _POWER_FIELDS})
+    # Term i takes the move of step min(i, c-1); terms c-1..p all take the held move.
+    counts = [1.0] * (c - 1) + [float(p - c + 2)]
+    energy = 0
+    for j in range(c):
+        n_fan = lb[FAN] + w[2 * j] * rng[FAN]
+        n_pump = lb[PUMP] + w[2 * j + 1] * rng[PUMP]
+        power_w = fan_power_expr(n_fan, act) + pump_power_expr(n_pump, act)
+        energy += counts[j] * k2 * ts_s * power_w
+    # Separable per variable, so the Hessian is diagonal; floored at zero because the fan
+    # polynomial is concave below 8.7 % speed and the QP must stay convex.
+    h_diag = ca.diag(ca.hessian(energy, w)[0])
+    return ca.Function("nmpc_energy", [w, q], [energy, ca.gradient(energy, w),
+                                               ca.fmax(h_diag, 0), h_diag])
+
+
+@lru_cache(maxsize=8)
+def ocp_functions(ts_s: float, p: int, c: int, n_sub: int) -> OCPFunctions:
+    """The OCP functions of one structure (T_s, prediction horizon p, control horizon c,
+    substeps per sample); cached, so every :class:`NMPCProblem` of that structure shares them
+    (and their compiled code) whatever its parameters, weights and actuator ranges."""
+    phi, phi_jac, phi_hess, phi_hess_full = _interval_functions(ts_s, n_sub)
+    energy_fn = _energy_function(ts_s, p, c)
+    n_w = 2 * c
+    w = ca.MX.sym("w", n_w)
+    x0 = ca.MX.sym("x0", N_X)
+    d = ca.MX.sym("d", N_D, p * n_sub)
+    pc = ca.MX.sym("p", model().p.numel())
+    q = ca.MX.sym("q", len(SETTINGS_NAMES))
+    k1, t_ref, lb, rng = q[0], q[2], q[3:5], q[5:7]
+
+    def move(i):
+        j = min(i, c - 1)
+        pick = ca.DM(2, n_w)  # du_i/dw = diag(range) pick
+        pick[0, 2 * j], pick[1, 2 * j + 1] = 1.0, 1.0
+        return lb + w[2 * j:2 * j + 2] * rng, ca.diag(rng) @ pick
+
+    def d_of(i):
+        return d[:, i * n_sub:(i + 1) * n_sub]
+
+    e_val, e_grad, e_hess, e_hess_exact = energy_fn(w, q)
+    # Cost alone (line search, prediction, IPOPT).
+    x, xs = x0, [x0]
+    for i in range(p):
+        x = phi(x, d_of(i), move(i)[0], pc)
+        xs.append(x)
+    xs = ca.horzcat(*xs)
+    j_total = k1 * ca.sumsqr(ca.fmax(xs[T_CL1, :] - t_ref, 0)) + e_val
+
+    # Cost, exact gradient and Hessian by forward sensitivities and a backward adjoint
+    # sweep: with x_{i+1} = phi_i(x_i, u_i), S_i = dx_i/dw, Z_i = [S_i; du_i/dw] and
+    # mu_i = dJ_T/dx_i (mu_i = grad l_i + A_i' mu_{i+1}),
+    # d2J_T/dw2 = sum_i 2 K1 [T_i > ref] S_i[T]' S_i[T]
+    #           + sum_i Z_i' d2(mu_{i+1}' phi_i)/dz2 Z_i   (the second-order part).
+    # Of d2(mu' phi)/dz2 only the blocks involving u are formed: leaving out the state-state
+    # block (temperature-dependent properties) changes the Hessian by well under 0.5 % (tests)
+    # and saves two thirds of its cost. The gradient is exact, so the SQP's fixed point is too.
+    x, s_mat = x0, ca.MX(N_X, n_w)
+    states, sens, a_mats, z_mats = [x0], [s_mat], [], []
+    for i in range(p):
+        u_i, du_dw = move(i)
+        z_mats.append(ca.vertcat(s_mat, du_dw))
+        x, jac = phi_jac(x, d_of(i), u_i, pc)
+        a_mats.append(jac[:, :N_X])
+        s_mat = jac[:, :N_X] @ s_mat + jac[:, N_X:] @ du_dw
+        states.append(x)
+        sens.append(s_mat)
+    e_t = ca.DM.zeros(N_X)
+    e_t[T_CL1] = 1
+    j_t, hess, hess_exact = 0, ca.diag(e_hess), ca.diag(e_hess_exact)
+    mu = ca.MX.zeros(N_X)
+    for i in range(p, -1, -1):
+        excess = ca.fmax(states[i][T_CL1] - t_ref, 0)
+        j_t += k1 * excess**2
+        if i == 0:
+            break  # the measured state: constant
+        grad_l = 2 * k1 * excess * e_t
+        mu = grad_l if i == p else grad_l + a_mats[i].T @ mu
+        row = sens[i][T_CL1, :]
+        gn = 2 * k1 * (states[i][T_CL1] > t_ref) * (row.T @ row)
+        z_i, du_dw = z_mats[i - 1], move(i - 1)[1]
+        args_i = (states[i - 1], d_of(i - 1), move(i - 1)[0], pc, mu)
+        h_zu = phi_hess(*args_i)  # (7, 2)
+        cross = z_i.T @ h_zu @ du_dw
+        hess += gn + cross + cross.T - du_dw.T @ h_zu[N_X:, :] @ du_dw
+        hess_exact += gn + z_i.T @ phi_hess_full(*args_i) @ z_i
+    grad = e_grad + 2 * k1 * ca.sum2(ca.horzcat(*[
+        ca.fmax(states[i][T_CL1] - t_ref, 0) * sens[i][T_CL1, :].T
+        for i in range(1, p + 1)]))
+    args, names = [w, x0, d, pc, q], ["w", "x0", "d", "p", "q"]
+    return OCPFunctions(
+        cost=ca.Function("nmpc_cost", args, [j_total], names, ["j"]),
+        grad=ca.Function("nmpc_grad", args, [j_total, ca.gradient(j_total, w)], names,
+                         ["j", "g"]),
+        sqp=ca.Function("nmpc_sqp", args, [j_t + e_val, grad, ca.densify(hess)], names,
+                        ["j", "g", "h"]),
+        sqp_exact=ca.Function("nmpc_sqp_exact", args, [j_t + e_val, grad,
+                                                        ca.densify(hess_exact)],
+                              names, ["j", "g", "h"]),
+        predict=ca.Function("nmpc_predict", args, [xs], names, ["x"]),
+        phi=phi, w=w, x0=x0, d=d, p=pc, q=q, j=j_total,
+    )
+
+
+def rate_matrix(c: int) -> np.ndarray:
+    """(2 (c - 1), 2 c) rows w_j - w_{j-1}, j = 1..c-1, for both actuators."""
+    n_w = 2 * c
+    rows = []
+    for j in range(1, c):
+        for a in (FAN, PUMP):
+            r = np.zeros(n_w)
+            r[2 * j + a], r[2 * (j - 1) + a] = 1.0, -1.0
+            rows.append(r)
+    return np.array(rows).reshape(-1, n_w)
 
 
 def _averaging_matrix(ts_s: float, p: int, n_sub: int, preview_s: int) -> np.ndarray:

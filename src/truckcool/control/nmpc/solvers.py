@@ -5,7 +5,8 @@ Solvers take an :class:`~truckcool.control.nmpc.problem.NMPCProblem` and solve i
 :class:`SolveError` (the controller then falls back, :mod:`.controller`).
 
 Fast SQP. Iterations evaluate compiled code through ctypes
-(:class:`~truckcool.control.nmpc.native.NativeFunction`): the cost J with its exact gradient
+(:class:`~truckcool.buffered.BufferedFunction`, the controller model's parameters and the
+settings bound once per problem): the cost J with its exact gradient
 (reverse mode), and when needed its Hessian (forward sensitivities and an adjoint sweep over the
 intervals, less the state-state curvature; the energy's diagonal floored at zero curvature);
 each solves the 12-variable QP (box + rate constraints) with DAQP (dual active set) and
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 import daqp
 import numpy as np
 
-from truckcool.control.nmpc.native import NativeFunction
+from truckcool.buffered import BufferedFunction
 from truckcool.control.nmpc.problem import NMPCProblem
 
 ARMIJO_C = 1e-4
@@ -66,9 +67,12 @@ class FastSQP:
         self.problem = problem
         cfg = problem.config
         self.max_iter, self.tol = cfg.sqp_max_iter, cfg.sqp_tol
-        self._sqp = NativeFunction(problem.functions.sqp)
-        self._grad = NativeFunction(problem.functions.grad)
-        self._cost = NativeFunction(problem.functions.cost)
+        # the model parameters and settings are bound once; calls copy w, x0 and d only
+        fixed = {3: problem.p_circuit, 4: problem.q_settings}
+        fn = problem.functions
+        self._sqp = BufferedFunction(fn.sqp, fixed)
+        self._grad = BufferedFunction(fn.grad, fixed)
+        self._cost = BufferedFunction(fn.cost, fixed)
         self._a = np.ascontiguousarray(problem.a_rate)
         self._sense = np.zeros(problem.n_w + self._a.shape[0], dtype=np.int32)
         self.reset()
@@ -113,15 +117,17 @@ class FastSQP:
         return SolveResult(w, j, self.max_iter, False)
 
     def _eval_hessian(self, w, x0, d):
-        j, g, h = self._sqp(w, x0, d)
+        j, g, _ = self._sqp(w, x0, d)
+        h = self._sqp.matrix(2)
         _finite("cost, gradient or Hessian", j, g, h)
         self.hessian_evaluations += 1
-        return float(j[0]), g, h
+        # copies: the buffers are overwritten by the next call
+        return float(j[0]), g.copy(), h.copy(order="K")
 
     def _eval_gradient(self, w, x0, d):
         j, g = self._grad(w, x0, d)
         _finite("cost or gradient", j, g)
-        return float(j[0]), g
+        return float(j[0]), g.copy()
 
 
 def _positive_definite(b: np.ndarray) -> np.ndarray:
