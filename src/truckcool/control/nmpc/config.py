@@ -55,8 +55,10 @@ class NMPCConfig(ParamsBase):
     d_pump_max_rpm: float = quantity(1400.0, "rpm/step", TABLE_9, "Largest pump speed "
                                      "change per step, either direction.", gt=0)
     mode: Literal["fast", "reference"] = Field(
-        "fast", description="'fast': Gauss-Newton SQP on compiled code, warm-started; "
-        "'reference': IPOPT to tol ipopt_tol every step.",
+        "fast", description="'fast': SQP on compiled code with the exact gradient and the "
+        "Hessian less the intervals' state-state curvature (0.15-0.3 % of the exact Hessian's "
+        "norm; tests/test_nmpc_problem.py bounds it at 0.5 %), warm-started; 'reference': "
+        "IPOPT with the exact Hessian to tol ipopt_tol every step.",
         json_schema_extra={"unit": "-", "source": SOLVER})
     prediction_substeps: int = _setting(2, "Rosenbrock substeps per sample in the prediction "
                                         "(2 at T_s = 10 s: within 0.02 K of the 1 s plant over "

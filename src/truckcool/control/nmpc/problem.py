@@ -2,8 +2,16 @@
 
 The problem is kept apart from the solvers that run it (:mod:`.solvers`, :mod:`.reference`), the
 way acados separates ``AcadosOcp`` from its solver. It is built from the model's own CasADi
-expressions (:func:`truckcool.thermal.model`, the Rosenbrock step of
-:mod:`truckcool.thermal.integrator`, the actuator powers of :mod:`truckcool.actuators`).
+expressions (:func:`truckcool.thermal.model`, the Rosenbrock interval of
+:func:`truckcool.thermal.integrator.substeps_expr`, the actuator powers of
+:mod:`truckcool.actuators`).
+
+The CasADi functions depend on the structure only (T_s, horizons, substeps:
+:func:`ocp_functions`, cached in-process, compiled once and cached on disk); the controller
+model's circuit parameters ``p`` and the settings ``q`` (weights, reference, actuator ranges and
+power coefficients, :data:`SETTINGS_NAMES`) are runtime inputs, so a model-mismatch study or a
+new weight set reuses the compiled code. The actuator ranges are those of
+:class:`truckcool.params.ActuatorParams`.
 
 Formulation (single shooting, condensed):
 
@@ -303,8 +311,9 @@ def ocp_functions(ts_s: float, p: int, c: int, n_sub: int) -> OCPFunctions:
     # d2J_T/dw2 = sum_i 2 K1 [T_i > ref] S_i[T]' S_i[T]
     #           + sum_i Z_i' d2(mu_{i+1}' phi_i)/dz2 Z_i   (the second-order part).
     # Of d2(mu' phi)/dz2 only the blocks involving u are formed: leaving out the state-state
-    # block (temperature-dependent properties) changes the Hessian by well under 0.5 % (tests)
-    # and saves two thirds of its cost. The gradient is exact, so the SQP's fixed point is too.
+    # block (temperature-dependent properties) changes the Hessian by 0.15-0.3 % of its norm
+    # (tests/test_nmpc_problem.py bounds it at 0.5 %) and saves two thirds of its cost. The
+    # gradient is exact, so the SQP's fixed point is too.
     x, s_mat = x0, ca.MX(N_X, n_w)
     states, sens, a_mats, z_mats = [x0], [s_mat], [], []
     for i in range(p):

@@ -55,7 +55,8 @@ class FastSQP:
 
     The QP Hessian is J's Hessian less the state-state curvature of the intervals (forward
     sensitivities plus a backward adjoint sweep through the Rosenbrock intervals,
-    :meth:`NMPCProblem._build`; within 0.5 % of the exact one), made positive definite by
+    :func:`~truckcool.control.nmpc.problem.ocp_functions`; 0.15-0.3 % of the exact Hessian's
+    norm off it, tests/test_nmpc_problem.py bounds it at 0.5 %), made positive definite by
     flooring its eigenvalues; the energy's concave corner (fan below 8.7 %) is floored at zero
     curvature. The Hessian costs several gradients, so it is evaluated at the warm start and
     again only when convergence is slow: after a backtracking line search, or when a step is
