@@ -64,3 +64,17 @@ def test_actuator_ranges_in_nmpc_say_where_they_moved(key):
     msg = str(err.value)
     assert "\n" not in msg and msg.startswith("run.toml: ")
     assert key in msg and "[actuators]" in msg
+
+
+def test_run_file_with_an_old_nmpc_range_key_fails_naming_file_key_and_section(tmp_path):
+    from truckcool.simulation.cases import load_run_config
+    path = tmp_path / "run.toml"
+    path.write_text("[nmpc]\nk1 = 40.0\nn_pump_max_rpm = 5000.0\n")
+    with pytest.raises(InputError) as err:
+        load_run_config(path)
+    msg = str(err.value)
+    assert "\n" not in msg and str(path) in msg
+    assert "n_pump_max_rpm" in msg and "[actuators]" in msg
+    path.write_text("[actuators]\nn_pump_max_rpm = 5000.0\n")  # where it belongs
+    cfg = load_run_config(path)
+    assert cfg.controller_params.actuators.n_pump_max_rpm == 5000.0
