@@ -155,6 +155,10 @@ def main() -> None:
     fast_ctrl = NMPCController()
     ref_ctrl = NMPCController(NMPCConfig(mode="reference"))
     print(f"set-up (build, compile or load cached code): {time.perf_counter() - t0:.1f} s")
+    t0 = time.perf_counter()
+    NMPCController(NMPCConfig(k1=60.0, k2=0.025), Params().with_circuit(m_oil_kg=3.0))
+    print(f"set-up of a controller with other weights and model parameters: "
+          f"{time.perf_counter() - t0:.2f} s (the same compiled code, runtime inputs)")
     fast = _run("fast", fast_ctrl, frame)
     rows = [fast, _run("reference", ref_ctrl, frame)]
     if not args.skip_domp:
