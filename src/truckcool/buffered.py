@@ -23,6 +23,7 @@ Buffers hold CasADi's layout: the nonzeros of each input/output, column-major.
 from __future__ import annotations
 
 import ctypes
+import functools
 from collections.abc import Mapping
 from functools import lru_cache
 from pathlib import Path
@@ -77,8 +78,12 @@ class BufferedFunction:
         self.native = lib is not None
         if self.native:
             self._bind_native(lib)
+            # the pointer arrays are bound once: a call passes the same ctypes objects
+            self._run_c = functools.partial(self._c, self._arg, self._res, self._iw, self._w, 0)
+            self._run = self._run_native
         else:
-            self._buf, self._eval = fun.buffer()
+            self._buf, self._run = fun.buffer()
+        self._free_views: list[np.ndarray] = [self.inputs[i] for i in self._free]
         for i in range(fun.n_in()):
             self._attach_input(i)
         for i in range(fun.n_out()):
@@ -112,6 +117,8 @@ class BufferedFunction:
         dense = self.fun.sparsity_in(i).is_dense() and cols > 1
         # a matrix input takes a (rows, cols) array through a column-major view of its buffer
         self._views[i] = arr.reshape((rows, cols), order="F") if dense else arr
+        if i in self._free:
+            self._free_views[self._free.index(i)] = self._views[i]
 
     def _attach_output(self, i: int) -> None:
         arr = self.outputs[i]
@@ -163,19 +170,21 @@ class BufferedFunction:
         if len(args) > len(self._free):
             raise TypeError(f"{self.fun.name()} takes {len(self._free)} free inputs, "
                             f"got {len(args)}")
-        for i, value in zip(self._free, args, strict=False):
-            self.set_input(i, value)
-        self.evaluate()
+        for k, (dst, value) in enumerate(zip(self._free_views, args, strict=False)):
+            try:
+                dst[...] = value  # the hot path: a vector, or a matrix of the input's shape
+            except ValueError:
+                self.set_input(self._free[k], value)
+        self._run()
         return self.outputs
 
     def evaluate(self) -> None:
         """Evaluate on the buffers as they are (after :meth:`set_input` / bound arrays)."""
-        if self.native:
-            status = self._c(self._arg, self._res, self._iw, self._w, 0)
-            if status != 0:
-                raise RuntimeError(f"{self.fun.name()} returned status {status}")
-        else:
-            self._eval()
+        self._run()
+
+    def _run_native(self) -> None:
+        if self._run_c() != 0:
+            raise RuntimeError(f"{self.fun.name()} returned a nonzero status")
 
     def matrix(self, i: int) -> np.ndarray:
         """Output ``i`` as a (rows, cols) view of its buffer (dense outputs only)."""
@@ -185,7 +194,16 @@ class BufferedFunction:
                                        order="F")
 
     def single(self, index: int = 0):
-        """A callable ``f(*free_inputs) -> output index`` (the buffer; see :meth:`__call__`)."""
+        """A callable ``f(*free_inputs) -> output index`` (the buffer; see :meth:`__call__`).
+
+        The lean path of the plant's 1 s stepper: the free inputs must be passed as arrays of
+        their input's shape (vectors 1-D).
+        """
+        views, outputs, run = self._free_views, self.outputs, self._run
+
         def call(*args):
-            return self(*args)[index]
+            for dst, value in zip(views, args, strict=False):
+                dst[...] = value
+            run()
+            return outputs[index]
         return call
