@@ -59,7 +59,8 @@ class DoMPCController(Controller):
         d = model.set_variable("_tvp", "d", shape=(5 * pr.n_sub, 1))
         free = model.set_variable("_tvp", "free")
         u_eff = free * n + (1 - free) * held
-        model.set_rhs("x", pr.functions.phi(x, ca.reshape(d, 5, pr.n_sub), u_eff))
+        model.set_rhs("x", pr.functions.phi(x, ca.reshape(d, 5, pr.n_sub), u_eff,
+                                            ca.DM(pr.p_circuit)))
         model.set_rhs("held", u_eff)
         excess = ca.fmax(x[3] - cfg.t_ref_c, 0)
         model.set_expression("lterm", cfg.k1 * excess**2 + cfg.k2 * cfg.ts_s * (
@@ -154,6 +155,10 @@ def main() -> None:
     fast_ctrl = NMPCController()
     ref_ctrl = NMPCController(NMPCConfig(mode="reference"))
     print(f"set-up (build, compile or load cached code): {time.perf_counter() - t0:.1f} s")
+    t0 = time.perf_counter()
+    NMPCController(NMPCConfig(k1=60.0, k2=0.025), Params().with_circuit(m_oil_kg=3.0))
+    print(f"set-up of a controller with other weights and model parameters: "
+          f"{time.perf_counter() - t0:.2f} s (the same compiled code, runtime inputs)")
     fast = _run("fast", fast_ctrl, frame)
     rows = [fast, _run("reference", ref_ctrl, frame)]
     if not args.skip_domp:
