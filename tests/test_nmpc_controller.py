@@ -185,3 +185,37 @@ def test_previous_command_outside_the_ranges_is_handled():
     cmd = ctrl.step(Measurement(10.0, x, preview[0], preview, Command(3000.0, 7000.0)))
     assert cmd.n_pump_rpm == pytest.approx(5600.0) and 2486.0 - 1e-9 <= cmd.n_fan_rpm <= 2570.0
     assert ctrl.diagnostics()["nmpc_fallbacks"] == 0
+
+
+def test_a_bug_in_the_solver_surfaces_while_a_solver_failure_falls_back(monkeypatch):
+    """Failures are not bugs: only SolveError triggers the fallback (issue 13, item 5)."""
+    import numpy as np
+    import pytest
+
+    from truckcool.control import Command, Measurement
+    from truckcool.control.nmpc import NMPCConfig, NMPCController, SolveError
+
+    ctrl = NMPCController(NMPCConfig(prediction_horizon=3, control_horizon=2,
+                                     prediction_substeps=1))
+    x = np.array([55.0, 54.0, 56.0, 49.0, 47.0])
+    d = np.array([3000.0, 15000.0, 60.0, 0.4, 35.0])
+    meas = Measurement(0.0, x, d, np.tile(d, (ctrl.preview_s, 1)), Command(1000.0, 3000.0))
+
+    def failing(*args, **kwargs):
+        raise SolveError("QP solver DAQP failed")
+
+    monkeypatch.setattr(ctrl.solver, "solve", failing)
+    ctrl.step(meas)
+    assert ctrl.fallbacks == 1
+    for bug in (TypeError("bad call"), ValueError("bad shape"), IndexError("off by one"),
+                RuntimeError("not a solver failure")):
+        def buggy(*args, _bug=bug, **kwargs):
+            raise _bug
+
+        monkeypatch.setattr(ctrl.solver, "solve", buggy)
+        with pytest.raises(type(bug)):
+            ctrl.step(meas)
+    # a wrong preview shape is the caller's bug, not a solver failure
+    monkeypatch.undo()
+    with pytest.raises(ValueError, match="preview must have shape"):
+        ctrl.step(Measurement(0.0, x, d, np.zeros((5, 3)), Command(1000.0, 3000.0)))

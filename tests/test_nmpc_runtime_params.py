@@ -14,13 +14,13 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from synthetic_disturbances import synthetic_disturbances
 from truckcool import buffered
 from truckcool.actuators import fan_power_w, pump_power_w
 from truckcool.control.base import Command, Measurement
 from truckcool.control.nmpc import NMPCConfig, NMPCController, NMPCProblem
 from truckcool.control.nmpc.problem import OCPFunctions
 from truckcool.control.nmpc.solvers import FastSQP
-from truckcool.control.nmpc.synthetic import synthetic_disturbances
 from truckcool.params import ActuatorParams, Params
 
 SMALL = {"prediction_horizon": 3, "control_horizon": 2, "prediction_substeps": 1}

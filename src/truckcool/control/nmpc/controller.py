@@ -32,9 +32,11 @@ from truckcool.control.nmpc.reference import ReferenceIPOPT
 from truckcool.control.nmpc.solvers import FastSQP, SolveError
 from truckcool.params import Params
 
-# What a failing solve may raise: our own SolveError, CasADi's RuntimeError, numpy's
-# LinAlgError (a ValueError subclass is covered too), float errors.
-_SOLVE_FAILURES = (SolveError, RuntimeError, ValueError, ArithmeticError, np.linalg.LinAlgError)
+# Only what a failing solve raises: the solvers turn their numerical failures (QP, line
+# search, non-finite values, a compiled function's error status, IPOPT) into SolveError.
+# Anything else (TypeError, IndexError, a ValueError from a wrong preview shape) is a bug and
+# must surface, not become a silent fallback.
+_SOLVE_FAILURES = (SolveError,)
 
 
 class NMPCController(Controller):

@@ -43,13 +43,14 @@ import numpy as np
 
 from truckcool.actuators import fan_power_expr, pump_power_expr
 from truckcool.control.base import DISTURBANCE_NAMES
+from truckcool.control.cost import energy_term, temperature_term
 from truckcool.control.nmpc.config import NMPCConfig
 from truckcool.params import ActuatorParams, Params
 from truckcool.thermal import model
-from truckcool.thermal.circuit import N_X
+from truckcool.thermal.circuit import N_X, STATE_INDEX
 from truckcool.thermal.integrator import substeps_expr
 
-T_CL1 = 3  # index of T_cl1 in the state
+T_CL1 = STATE_INDEX["t_cl1_c"]
 N_D = len(DISTURBANCE_NAMES)
 FAN, PUMP = 0, 1
 
@@ -264,7 +265,7 @@ def _energy_function(ts_s: float, p: int, c: int) -> ca.Function:
         n_fan = lb[FAN] + w[2 * j] * rng[FAN]
         n_pump = lb[PUMP] + w[2 * j + 1] * rng[PUMP]
         power_w = fan_power_expr(n_fan, act) + pump_power_expr(n_pump, act)
-        energy += counts[j] * k2 * ts_s * power_w
+        energy += counts[j] * energy_term(ts_s * power_w, k2)
     # Separable per variable, so the Hessian is diagonal; floored at zero because the fan
     # polynomial is concave below 8.7 % speed and the QP must stay convex.
     h_diag = ca.diag(ca.hessian(energy, w)[0])
@@ -303,7 +304,8 @@ def ocp_functions(ts_s: float, p: int, c: int, n_sub: int) -> OCPFunctions:
         x = phi(x, d_of(i), move(i)[0], pc)
         xs.append(x)
     xs = ca.horzcat(*xs)
-    j_total = k1 * ca.sumsqr(ca.fmax(xs[T_CL1, :] - t_ref, 0)) + e_val
+    # the cost of Eq. 35, written once (truckcool.control.cost) for the NMPC and every run's J
+    j_total = ca.sum2(temperature_term(xs[T_CL1, :], k1, t_ref, fmax=ca.fmax)) + e_val
 
     # Cost, exact gradient and Hessian by forward sensitivities and a backward adjoint
     # sweep: with x_{i+1} = phi_i(x_i, u_i), S_i = dx_i/dw, Z_i = [S_i; du_i/dw] and
@@ -330,7 +332,7 @@ def ocp_functions(ts_s: float, p: int, c: int, n_sub: int) -> OCPFunctions:
     mu = ca.MX.zeros(N_X)
     for i in range(p, -1, -1):
         excess = ca.fmax(states[i][T_CL1] - t_ref, 0)
-        j_t += k1 * excess**2
+        j_t += temperature_term(states[i][T_CL1], k1, t_ref, fmax=ca.fmax)
         if i == 0:
             break  # the measured state: constant
         grad_l = 2 * k1 * excess * e_t

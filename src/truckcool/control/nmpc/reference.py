@@ -79,7 +79,10 @@ class ReferenceIPOPT:
         w0 = pr.project(w_guess, lbw, ubw)
         par = np.concatenate([np.asarray(x0, float), np.asarray(d, float).T.ravel(),
                               self._fixed])
-        sol = self._solver(x0=w0, p=par, lbx=lbw, ubx=ubw, lbg=-pr.rate_w, ubg=pr.rate_w)
+        try:
+            sol = self._solver(x0=w0, p=par, lbx=lbw, ubx=ubw, lbg=-pr.rate_w, ubg=pr.rate_w)
+        except RuntimeError as err:  # CasADi: an evaluation inside IPOPT failed
+            raise SolveError(f"IPOPT: {' '.join(str(err).split())[:200]}") from err
         stats = self._solver.stats()
         if not stats.get("success", False):
             raise SolveError(f"IPOPT: {stats.get('return_status', 'unknown status')}")

@@ -111,14 +111,14 @@ class FastSQP:
                     raise SolveError(f"line search found no decrease at SQP iteration {it}")
                 alpha *= 0.5
                 w_new = w + alpha * step
-                j_new = float(self._cost(w_new, x0, d)[0][0])
+                j_new = float(_evaluate(self._cost, w_new, x0, d)[0][0])
             if backtracks or (it > 1 and size > HESSIAN_REFRESH_RATIO * last_step):
                 j_new, g_new, h = self._eval_hessian(w_new, x0, d)
             w, j, g, last_step = w_new, j_new, g_new, size
         return SolveResult(w, j, self.max_iter, False)
 
     def _eval_hessian(self, w, x0, d):
-        j, g, _ = self._sqp(w, x0, d)
+        j, g, _ = _evaluate(self._sqp, w, x0, d)
         h = self._sqp.matrix(2)
         _finite("cost, gradient or Hessian", j, g, h)
         self.hessian_evaluations += 1
@@ -126,7 +126,7 @@ class FastSQP:
         return float(j[0]), g.copy(), h.copy(order="K")
 
     def _eval_gradient(self, w, x0, d):
-        j, g = self._grad(w, x0, d)
+        j, g = _evaluate(self._grad, w, x0, d)
         _finite("cost or gradient", j, g)
         return float(j[0]), g.copy()
 
@@ -139,8 +139,19 @@ def _positive_definite(b: np.ndarray) -> np.ndarray:
         np.linalg.cholesky(b - floor * np.eye(b.shape[0]))
         return b
     except np.linalg.LinAlgError:
-        lam, vec = np.linalg.eigh(b)
+        try:
+            lam, vec = np.linalg.eigh(b)
+        except np.linalg.LinAlgError as err:  # LAPACK did not converge: a numerical failure
+            raise SolveError(f"QP Hessian eigendecomposition failed: {err}") from err
         return (vec * np.maximum(lam, floor)) @ vec.T
+
+
+def _evaluate(fun, *args):
+    """Call a compiled OCP function; its error status is a solver failure, not a bug."""
+    try:
+        return fun(*args)
+    except RuntimeError as err:
+        raise SolveError(f"evaluation of {fun.fun.name()} failed: {err}") from err
 
 
 def _finite(where: str, *arrays) -> None:
