@@ -32,6 +32,37 @@ from truckcool.errors import InputError
 
 APPENDIX_A = "paper Appendix A (final identified value)"
 
+AMBIENT_RANGE_C = (-40.0, 60.0)
+"""Ambient temperatures truckcool simulates, degC (the one definition; every check imports it).
+
+Why: the fluid-property fits below (linear coolant and oil heat capacity and density in T,
+paper Table A3) and the constant air and coolant properties of the radiator correlations are
+fitted for a glycol coolant between about -40 degC (its pour point) and the 60 degC limit of
+T_cl1 itself (SPEC 4); an ambient above 60 degC could never be cooled below the T_cl1 limit by
+a radiator, one below -40 degC leaves the fits' range (and the coolant freezes)."""
+
+
+def check_ambient_c(ambient_c: float, *, what: str = "ambient", path: str | Path | None = None,
+                    line: int | None = None) -> float:
+    """``ambient_c`` as a float if it lies in :data:`AMBIENT_RANGE_C`, else a one-line InputError.
+
+    Parameters
+    ----------
+    ambient_c : float
+        Ambient temperature, degC.
+    what : str
+        How the value is named in the message (``--ambient``, ``column 't_amb_c'``).
+    path, line : optional
+        Where the value came from (a file and its line).
+    """
+    lo, hi = AMBIENT_RANGE_C
+    value = float(ambient_c)
+    if not lo <= value <= hi:  # also refuses NaN
+        raise InputError(f"{what} {value:g} degC is outside {lo:g}..{hi:g} degC, the range of "
+                         f"the coolant and air property fits; check the unit (degC expected)",
+                         path=path, line=line)
+    return value
+
 
 def quantity(default: float, unit: str, source: str, doc: str, **bounds: float) -> Any:
     """A documented physical quantity: default, unit, source and validation bounds.

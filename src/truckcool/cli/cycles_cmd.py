@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from truckcool.cli.options import cycles_dir_option
+from truckcool.cli.options import cycles_dir_option, force_option
 from truckcool.errors import InputError
 from truckcool.fileio import atomic_path, save_figure
 
@@ -28,11 +28,11 @@ def list_cmd() -> None:
         click.echo(f"{name:26s} {origin}")
 
 
-def _stats(name: str, cycles_dir):
+def _stats(name: str, cycles_dir, force: bool):
     from truckcool.cycles import drive, load_cycle
     from truckcool.cycles.stats import cycle_statistics
 
-    cycle = load_cycle(name, cycles_dir)
+    cycle = load_cycle(name, cycles_dir, allow_implausible=force)
     trace = drive(cycle)
     return cycle, trace, cycle_statistics(trace)
 
@@ -41,9 +41,10 @@ def _stats(name: str, cycles_dir):
 @click.argument("cycle")
 @click.option("--json", "as_json", is_flag=True, help="Print the statistics as JSON.")
 @cycles_dir_option
-def show_cmd(cycle: str, as_json: bool, cycles_dir) -> None:
+@force_option
+def show_cmd(cycle: str, as_json: bool, cycles_dir, force: bool) -> None:
     """Statistics of CYCLE (a name or a .vdri/.csv path), as driven at 1 Hz."""
-    _, _, st = _stats(cycle, cycles_dir)
+    _, _, st = _stats(cycle, cycles_dir, force)
     d = st.to_dict()
     if as_json:
         click.echo(json.dumps(d, indent=2))
@@ -65,7 +66,8 @@ def show_cmd(cycle: str, as_json: bool, cycles_dir) -> None:
 @click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False), required=True,
               help="PNG file to write.")
 @cycles_dir_option
-def plot_cmd(cycle: str, output: Path, cycles_dir) -> None:
+@force_option
+def plot_cmd(cycle: str, output: Path, cycles_dir, force: bool) -> None:
     """Speed and grade of CYCLE over distance (like the paper's Fig. 10)."""
     import matplotlib
 
@@ -75,7 +77,7 @@ def plot_cmd(cycle: str, output: Path, cycles_dir) -> None:
     if output.suffix.lower() != ".png":
         raise InputError("the plot is written as PNG: give an output file ending in .png",
                          path=output)
-    cyc, trace, st = _stats(cycle, cycles_dir)
+    cyc, trace, st = _stats(cycle, cycles_dir, force)
     fig, ax = plt.subplots(figsize=(10, 3.6), constrained_layout=True)
     km = trace.s_m / 1000.0
     ax.plot(km, trace.v_kmh, lw=0.7, color="tab:blue", label="speed")
@@ -95,13 +97,15 @@ def plot_cmd(cycle: str, output: Path, cycles_dir) -> None:
 @click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False), required=True,
               help="Parquet file to write.")
 @cycles_dir_option
-def disturbances_cmd(cycle: str, ambient_c: float, output: Path, cycles_dir) -> None:
+@force_option
+def disturbances_cmd(cycle: str, ambient_c: float, output: Path, cycles_dir, force: bool) -> None:
     """The 1 Hz disturbances of a cycle at a constant ambient (Parquet)."""
+    from truckcool.cycles import load_cycle
+    from truckcool.params import check_ambient_c
     from truckcool.vehicle import build_disturbances
 
-    if not -40.0 <= ambient_c <= 60.0:
-        raise InputError(f"--ambient {ambient_c:g} degC is outside -40..60 degC")
-    df = build_disturbances(cycle, ambient_c, cycles_dir=cycles_dir)
+    check_ambient_c(ambient_c, what="--ambient")
+    df = build_disturbances(load_cycle(cycle, cycles_dir, allow_implausible=force), ambient_c)
     meta = {k: v for k, v in df.attrs.items() if k != "energy_kwh"}
     out = df.copy()
     out.attrs = {"truckcool": json.dumps({**meta, "energy_kwh": df.attrs["energy_kwh"]})}

@@ -12,6 +12,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
+from truckcool.cli.options import force_option
 from truckcool.estimation import ESTIMATOR_KINDS
 from truckcool.fileio import atomic_path, json_safe
 from truckcool.simulation import CONTROLLER_KINDS, run_case
@@ -93,8 +94,9 @@ def _print_summary(summary: dict, out: Path) -> None:
               help="White noise standard deviation of the estimator's sensors, K [default 0.3].")
 @click.option("--seed", type=int, default=0, show_default=True,
               help="Seed of the sensor noise.")
+@force_option
 def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, as_json,
-             estimator, sensor_noise_k, seed):
+             estimator, sensor_noise_k, seed, force):
     """Run one controller over one cycle at one ambient temperature."""
     name = Path(cycle).stem if os.sep in cycle or cycle.endswith((".vdri", ".csv")) else cycle
     out = out or Path("out") / (f"{name}-{ambient_c:g}C-{controller}"
@@ -110,7 +112,8 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
 
         case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir, params_file=config,
                         duration_s=duration_s, keep_timeseries=True, progress=report,
-                        estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed)
+                        estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed,
+                        allow_implausible=force)
     out.mkdir(parents=True, exist_ok=True)
     summary = case.summary
     _write_atomic(out / "timeseries.parquet", lambda p: case.timeseries.to_parquet(p, index=False))

@@ -90,11 +90,25 @@ def _check_kind(out: Path, kind: str) -> None:
                              f"'{kind}'")
 
 
+def _check_cycle_files(scenarios, cycles_dir) -> None:
+    """Read every user cycle file once, so a bad or implausible one fails before any run.
+
+    The named cycles are the shipped, checked ones. Studies have no ``--force``: the workers
+    run each scenario with the default plausibility checks.
+    """
+    from truckcool.cycles import CYCLE_NAMES, load_cycle
+
+    for cycle in dict.fromkeys(s.cycle for s in scenarios):
+        if cycle not in CYCLE_NAMES:
+            load_cycle(cycle, cycles_dir)
+
+
 def _run(kind: str, scenarios, opts: dict, manifest_extra: dict | None = None) -> None:
     out: Path = opts["out"]
     _check_kind(out, kind)
-    if opts["duration_s"] is not None and opts["duration_s"] < 2:
+    if opts["duration_s"] is not None and not opts["duration_s"] >= 2:
         raise InputError(f"--duration {opts['duration_s']:g}: need at least 2 s")
+    _check_cycle_files(scenarios, opts["cycles_dir"])
     console = Console(stderr=True)
     run = run_study(kind, scenarios, out,
                     files=StudyFiles(params_file=opts["config"], cycles_dir=opts["cycles_dir"]),

@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 
 from truckcool.cycles.model import Cycle
-from truckcool.cycles.readers import read_cycle_file
+from truckcool.cycles.readers import check_plausible, read_cycle_file
 from truckcool.errors import InputError
 
 CYCLES_DIR_ENV = "TRUCKCOOL_CYCLES_DIR"
@@ -43,7 +43,8 @@ def resolve_cycles_dir(cycles_dir: str | Path | None = None) -> Path:
     return path
 
 
-def load_cycle(name_or_path: str, cycles_dir: str | Path | None = None) -> Cycle:
+def load_cycle(name_or_path: str, cycles_dir: str | Path | None = None, *,
+               allow_implausible: bool = False) -> Cycle:
     """A cycle by registered name (see :data:`CYCLE_NAMES`) or file path.
 
     Parameters
@@ -53,26 +54,31 @@ def load_cycle(name_or_path: str, cycles_dir: str | Path | None = None) -> Cycle
         ``vecto-urban-delivery``, or the path of a ``.vdri`` / ``.csv`` cycle file.
     cycles_dir : path, optional
         Folder of the VECTO files (else ``$TRUCKCOOL_CYCLES_DIR``).
+    allow_implausible : bool
+        Let the plausibility warnings pass (speeds that look like m/s, CLI ``--force``); see
+        :func:`truckcool.cycles.readers.check_plausible`.
 
     Raises
     ------
     InputError
-        Unknown name, missing folder or file, malformed file.
+        Unknown name, missing folder or file, malformed file, implausible speeds.
     """
     key = str(name_or_path).strip()
     if key.lower() in GENERATED:
         from truckcool.cycles.selv import selv_like_cycle
 
-        return selv_like_cycle()
+        cycle = selv_like_cycle()
+        check_plausible(cycle, allow_implausible=allow_implausible)  # same rules as a file
+        return cycle
     if key.lower() in VECTO_FILES:
         folder = resolve_cycles_dir(cycles_dir)
         path = folder / VECTO_FILES[key.lower()]
         if not path.is_file():
             raise InputError(f"cycle file {VECTO_FILES[key.lower()]} not found in {folder}: "
                              f"pass --cycles-dir DIR or set {CYCLES_DIR_ENV}")
-        return read_cycle_file(path, name=key.lower())
+        return read_cycle_file(path, name=key.lower(), allow_implausible=allow_implausible)
     path = Path(key).expanduser()
     if path.is_file():
-        return read_cycle_file(path)
+        return read_cycle_file(path, allow_implausible=allow_implausible)
     raise InputError(f"unknown cycle '{key}': not a file; named cycles are "
                      f"{', '.join(CYCLE_NAMES)}")

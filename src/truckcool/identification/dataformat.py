@@ -43,7 +43,8 @@ column and the row; for CSV the row is the file's line number): a required colum
 column whose unit does not parse (``t_cl1_f``) or that appears twice; a value that is not a
 number; missing values in a run longer than ``MAX_GAP_SAMPLES`` (shorter interior runs are
 filled linearly, runs at the start or the end are refused); time not strictly increasing or
-not on a uniform step (a gap); a temperature outside -40..200 degC; a negative speed, flow or
+not on a uniform step (a gap); a temperature outside -40..200 degC (the ambient:
+outside :data:`truckcool.params.AMBIENT_RANGE_C`, -40..60 degC); a negative speed, flow or
 loss; fewer than two rows.
 """
 
@@ -58,7 +59,7 @@ import pandas as pd
 from truckcool.errors import InputError
 from truckcool.fileio import atomic_path
 from truckcool.identification.sources import derive_heat_loads
-from truckcool.params import read_toml
+from truckcool.params import AMBIENT_RANGE_C, read_toml
 
 MAX_GAP_SAMPLES = 3
 """Longest run of missing samples in a column that is filled by linear interpolation."""
@@ -341,10 +342,12 @@ def _numeric(path, column: pd.Series, name: str, first_row: int, row_word: str) 
 def _check_range(path, quantity: str, name: str, v: np.ndarray, first_row: int,
                  row_word: str) -> None:
     if quantity in _TEMPERATURES:
-        bad = np.flatnonzero((v < T_MIN_C) | (v > T_MAX_C))
+        # the ambient has the narrower range of the model's property fits (params.AMBIENT_RANGE_C)
+        lo, hi = AMBIENT_RANGE_C if quantity == "t_amb" else (T_MIN_C, T_MAX_C)
+        bad = np.flatnonzero((v < lo) | (v > hi))
         if bad.size:
             i = int(bad[0])
-            raise InputError(f"column '{name}': {v[i]:.6g} degC is outside {T_MIN_C:g}..{T_MAX_C:g}"
+            raise InputError(f"column '{name}': {v[i]:.6g} degC is outside {lo:g}..{hi:g}"
                              f" degC ({row_word} {first_row + i}); check the unit", path=path)
     elif quantity in _NON_NEGATIVE:
         bad = np.flatnonzero(v < 0)

@@ -26,6 +26,7 @@ from truckcool.params import (
     CircuitParams,
     Params,
     ParamsBase,
+    check_ambient_c,
     read_toml,
     validate_section,
 )
@@ -134,7 +135,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
              nmpc: dict | None = None, params_file: str | Path | None = None,
              duration_s: float | None = None, keep_timeseries: bool = False,
              progress=None, estimator: str | None = None, sensor_noise_k: float | None = None,
-             seed: int = 0) -> CaseResult:
+             seed: int = 0, allow_implausible: bool = False) -> CaseResult:
     """Build the disturbances of ``cycle`` at ``ambient_c`` and run ``controller`` on them.
 
     Parameters
@@ -142,7 +143,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
     cycle : str
         A named cycle (``selv-like``, ``vecto-long-haul``, ...) or a path to a cycle file.
     ambient_c : float
-        Constant ambient temperature, degC.
+        Constant ambient temperature, degC, within :data:`truckcool.params.AMBIENT_RANGE_C`.
     controller : {"rb", "pi", "nmpc"}
     cycles_dir : path, optional
         Folder of the VECTO cycles (else ``TRUCKCOOL_CYCLES_DIR``).
@@ -151,7 +152,8 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
     params_file : path, optional
         A run configuration TOML (see :func:`load_run_config`).
     duration_s : float, optional
-        Keep only the first ``duration_s`` seconds of the cycle.
+        Keep only the first ``duration_s`` seconds of the cycle (at least 2 s, at most the
+        cycle's length as driven).
     keep_timeseries : bool
         Return the 1 Hz time series as a DataFrame too.
     progress : callable, optional
@@ -165,18 +167,28 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         White noise standard deviation of the estimator's sensors, K (default 0.3).
     seed : int
         Seed of the run's random generator (sensor noise).
+    allow_implausible : bool
+        Let the cycle plausibility warnings pass (CLI ``--force``, see
+        :func:`truckcool.cycles.readers.check_plausible`).
     """
     t0 = time.perf_counter()
+    ambient_c = check_ambient_c(ambient_c)
+    if duration_s is not None and not duration_s >= 2:  # also refuses NaN
+        raise InputError(f"duration must be at least 2 s, got {duration_s}")
     config = load_run_config(params_file, nmpc_overrides=nmpc)
     ctrl = make_controller(controller, config)
     est = make_estimator(estimator, config.controller_params, sensor_noise_k=sensor_noise_k,
                          settings=config.estimator)
+    from truckcool.cycles import load_cycle
     from truckcool.vehicle import build_disturbances
-    dist = build_disturbances(cycle, float(ambient_c), cycles_dir=cycles_dir,
-                              vehicle_params=config.vehicle)
+    cyc = load_cycle(cycle, cycles_dir, allow_implausible=allow_implausible)
+    dist = build_disturbances(cyc, ambient_c, vehicle_params=config.vehicle)
     if duration_s is not None:
-        if duration_s < 2:
-            raise InputError(f"duration must be at least 2 s, got {duration_s}")
+        length_s = float(dist["t_s"].iloc[-1])
+        if duration_s > length_s + 1.0:  # 1 s: the 1 Hz sampling of the drive
+            raise InputError(f"duration {duration_s:g} s is longer than cycle '{cyc.name}' "
+                             f"({length_s:g} s as driven); give at most {length_s:g} s or "
+                             f"leave it out")
         attrs = dict(dist.attrs)
         dist = dist[dist["t_s"] <= duration_s].reset_index(drop=True)
         dist.attrs.update(attrs)

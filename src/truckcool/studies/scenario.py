@@ -19,15 +19,18 @@ from pathlib import Path
 from typing import Any, Literal
 
 from truckcool.errors import InputError
-from truckcool.params import ActuatorParams, CircuitParams, ParamsBase, validate_section
+from truckcool.params import (
+    ActuatorParams,
+    CircuitParams,
+    ParamsBase,
+    check_ambient_c,
+    validate_section,
+)
 from truckcool.vehicle.params import VehicleParams
 
 ControllerName = Literal["rb", "pi", "nmpc"]
 CONTROLLERS: tuple[ControllerName, ...] = ("rb", "pi", "nmpc")
 
-AMBIENT_RANGE_C = (-40.0, 60.0)
-"""Ambient temperatures a scenario accepts, degC: beyond them the fluid-property fits of the
-circuit model (SPEC 4) are extrapolated far outside their range."""
 
 NMPC_OVERRIDE_KEYS = ("ts_s", "prediction_horizon", "control_horizon", "k1", "k2")
 """NMPC settings a study may vary (the ``nmpc`` overrides of ``simulation.run_case``)."""
@@ -96,9 +99,7 @@ class Scenario:
         if self.controller not in CONTROLLERS:
             raise InputError(f"unknown controller '{self.controller}'; valid: "
                              f"{', '.join(CONTROLLERS)}")
-        lo, hi = AMBIENT_RANGE_C
-        if not math.isfinite(self.ambient_c) or not lo <= self.ambient_c <= hi:
-            raise InputError(f"ambient {self.ambient_c} degC is outside {lo:g}..{hi:g} degC")
+        check_ambient_c(self.ambient_c)
         if self.duration_s is not None and not (math.isfinite(self.duration_s)
                                                 and self.duration_s > 0):
             raise InputError(f"duration {self.duration_s} s must be a positive number of seconds")
