@@ -305,6 +305,11 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise InputError("file not found", path=path) from None
     except tomllib.TOMLDecodeError as err:
         raise InputError(f"not valid TOML: {err}", path=path) from None
+    except UnicodeDecodeError as err:  # TOML is UTF-8 by definition
+        raise InputError(f"not a UTF-8 text file ({err.reason} at byte {err.start})",
+                         path=path) from None
+    except IsADirectoryError:
+        raise InputError("is a folder, not a TOML file", path=path) from None
 
 
 def load_params(path: str | Path, *, sections: tuple[str, ...] | None = None) -> Params:

@@ -1,7 +1,8 @@
 """The ``truckcool`` command: one group, a module per subcommand family.
 
-Every :class:`~truckcool.errors.InputError` raised below a command is printed as a one-line
-``error: ...`` on stderr with exit status 2 and no traceback.
+Every :class:`~truckcool.errors.InputError` raised below a command, and every usage error
+(an unknown option, a value click cannot convert), is printed as a one-line ``error: ...`` on
+stderr with exit status 2 and no traceback.
 """
 
 from __future__ import annotations
@@ -47,6 +48,10 @@ def main(argv: list[str] | None = None) -> int:
     except click.exceptions.Abort:
         click.echo("aborted", err=True)
         return 130
+    except click.UsageError as err:  # a bad option or argument: one line too, status 2
+        where = f" (see '{err.ctx.command_path} -h')" if err.ctx is not None else ""
+        click.echo(f"error: {' '.join(err.format_message().split())}{where}", err=True)
+        return 2
     except click.ClickException as err:
         err.show()
         return err.exit_code

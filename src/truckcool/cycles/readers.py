@@ -68,6 +68,8 @@ def _check(table: Table, mask: np.ndarray, message: str) -> None:
 
 
 def _speed(table: Table) -> np.ndarray:
+    if has_column(table, V_COLS) and has_column(table, V_MS_COLS):
+        pick_column(table, V_COLS + V_MS_COLS, "speed")  # refuses the ambiguous pair
     if has_column(table, V_COLS):
         return pick_column(table, V_COLS, "speed")
     if has_column(table, V_MS_COLS):

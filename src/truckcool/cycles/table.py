@@ -1,7 +1,8 @@
 """Strict reading of small numeric text tables (cycle files, map files).
 
 Every problem is a one-line :class:`~truckcool.errors.InputError` naming the file, the line and
-what is wrong: an empty file, a missing column, text in a number field, NaN or infinity.
+what is wrong: an unreadable file, an empty file, a missing or repeated column, text in a number
+field, NaN or infinity.
 Tolerates a UTF-8 byte-order mark, spaces around fields, blank lines, ``#`` comment lines and a
 unit line whose first field starts with ``c`` (VECTO style, e.g. ``c [m],[km/h],[%],[s]``) or
 with ``[``.
@@ -57,6 +58,11 @@ def read_table(path: str | Path) -> Table:
         text = path.read_bytes().decode("utf-8-sig")
     except FileNotFoundError:
         raise InputError("file not found", path=path) from None
+    except IsADirectoryError:
+        raise InputError("is a folder, not a file", path=path) from None
+    except OSError as err:  # permissions, a device, ...
+        raise InputError(f"cannot read the file ({err.strerror or type(err).__name__})",
+                         path=path) from None
     except UnicodeDecodeError as err:
         raise InputError(f"not a UTF-8 text file ({err.reason})", path=path) from None
     all_lines = text.splitlines()
@@ -70,6 +76,12 @@ def read_table(path: str | Path) -> Table:
         header_line = lineno
         if any(not h for h in header):
             raise InputError("empty column name in the header", path=path, line=lineno)
+        seen: dict[str, str] = {}
+        for h in header:
+            if h.lower() in seen:
+                raise InputError(f"column '{h}' appears twice in the header (as "
+                                 f"'{seen[h.lower()]}'); keep one", path=path, line=lineno)
+            seen[h.lower()] = h
         break
     if header is None:
         raise InputError("empty file (no header line)", path=path)
@@ -117,11 +129,18 @@ def _strict_rows(path: Path, header: tuple[str, ...], body: list[tuple[int, str]
 
 
 def pick_column(table: Table, aliases: tuple[str, ...], what: str) -> np.ndarray:
-    """The first column whose name matches one of ``aliases`` (case-insensitive) or an error."""
+    """The column whose name matches one of ``aliases`` (case-insensitive) or an error.
+
+    Two columns that both match (``<v>`` and ``v_kmh``) are refused: which one is meant is
+    not for the reader to guess.
+    """
     lower = {h.lower(): h for h in table.header}
-    for a in aliases:
-        if a.lower() in lower:
-            return table.columns[lower[a.lower()]]
+    found = [lower[a.lower()] for a in aliases if a.lower() in lower]
+    if len(found) > 1:
+        raise InputError(f"columns '{found[0]}' and '{found[1]}' both give {what}; keep one",
+                         path=table.path, line=table.header_line)
+    if found:
+        return table.columns[found[0]]
     raise InputError(f"missing column {what} (expected one of: {', '.join(aliases)}; found: "
                      f"{', '.join(table.header)})", path=table.path, line=table.header_line)
 

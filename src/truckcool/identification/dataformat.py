@@ -213,6 +213,8 @@ def _read_table(path: Path) -> tuple[pd.DataFrame, int]:
     """Raw string table and the file line of its first data row (CSV) or 1 (Parquet: row)."""
     if not path.exists():
         raise InputError("file not found", path=path)
+    if path.is_dir() and path.suffix.lower() not in (".parquet", ".pq"):  # a dataset folder is ok
+        raise InputError("is a folder, not a file", path=path)
     if path.suffix.lower() in (".parquet", ".pq"):
         try:
             frame = pd.read_parquet(path)

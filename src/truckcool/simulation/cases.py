@@ -72,6 +72,9 @@ def load_run_config(path: str | Path | None = None, *, nmpc_overrides: dict | No
     if unknown:
         raise InputError(f"unknown section [{unknown[0]}]; valid sections: {', '.join(SECTIONS)}",
                          path=source)
+    not_tables = [k for k in data if not isinstance(data[k], dict)]
+    if not_tables:  # e.g. ``nmpc = []``: refused before any section is merged
+        raise InputError(f"[{not_tables[0]}] must be a table of key = value pairs", path=source)
     circuit = validate_section(CircuitParams, data.get("circuit", {}), source=source,
                                section="circuit")
     actuators = validate_section(ActuatorParams, data.get("actuators", {}), source=source,
