@@ -14,6 +14,7 @@ import io
 import itertools
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -43,7 +44,8 @@ from truckcool.vehicle.maps import (
     read_torque_limits,
 )
 
-N_EXAMPLES = 150
+N_EXAMPLES = int(os.environ.get("TRUCKCOOL_FUZZ_EXAMPLES", "150"))
+"""Inputs per reader and input kind (raise it for a long local fuzzing session)."""
 FUZZ = settings(max_examples=N_EXAMPLES, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
                                        HealthCheck.too_slow, HealthCheck.data_too_large,
@@ -84,7 +86,17 @@ def outcome(reader, path: Path, *args, **kwargs):
         assert path.name in msg, f"message does not name the file: {msg}"
         return err
     _event(f"{name}: read")
+    assert_finite(result)
     return result
+
+
+def assert_finite(result) -> None:
+    """What a reader returns holds finite numbers only (no inf from a unit conversion)."""
+    for key, value in (vars(result).items() if hasattr(result, "__dict__") else ()):
+        if isinstance(value, np.ndarray) and value.dtype.kind == "f":
+            assert np.isfinite(value).all(), f"{key} holds non-finite values"
+        elif hasattr(value, "__dict__") and not isinstance(value, (Path, type)):
+            assert_finite(value)
 
 
 # --- inputs -------------------------------------------------------------------------------
@@ -404,9 +416,15 @@ KEY_NAMES = ("m_m_kg", "m_oil_kg", "radiator_count", "b1_phx", "fan_sets", "n_pu
              "initial_state_c", "m_payload_kg", "sensors", "t_cl1_c", "noise_k", "m_m_kgg", "x")
 scalar = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-2**70, 2**70),
                    st.booleans(), st.text(max_size=5))
-value = st.recursive(scalar, lambda ch: st.lists(ch, max_size=6)
-                     | st.dictionaries(st.sampled_from(("a", "t_cl1_c", "k1")), ch, max_size=2),
-                     max_leaves=8)
+
+
+def _containers(children):
+    return st.one_of(st.lists(children, max_size=6),
+                     st.dictionaries(st.sampled_from(("a", "t_cl1_c", "k1")), children,
+                                     max_size=2))
+
+
+value = st.recursive(scalar, _containers, max_leaves=8)
 
 
 @st.composite
@@ -474,6 +492,10 @@ def test_campaign_random_tables(scratch, text):
 
 @FUZZ
 @given(ops=mutations)
+# bug: 1e308 kW is finite as written but infinite in W; it passed every check
+@example(ops=[("cell", 1, 4, "q_loss_m_kw"), ("cell", 5, 4, "1e308")])
+# bug: the same for a time in hours (an infinite time even passed the uniform-step check)
+@example(ops=[("cell", 1, 0, "t_h"), ("cell", 5, 0, "1e306")])
 def test_campaign_mutated_csv(scratch, bench_csv, ops):
     outcome(read_campaign, put(scratch, mutate(bench_csv, ops), ".csv"))
 
@@ -568,6 +590,21 @@ def test_cli_disturbances_mutated_cycle(scratch, capsys, selv_csv, selv_time_csv
     assert not list(scratch.glob(f".{out.name}*"))  # no temporary file left behind
 
 
+@settings(FUZZ, max_examples=15)
+@given(ops=mutations)
+# bug: a time-based cycle within one second passed the reader, then failed without the file
+@example(ops=[("cell", 2, 0, "0.5"), ("truncate", 43, 0, "")])
+def test_cli_simulate_mutated_short_cycle(scratch, capsys, selv_time_csv, ops):
+    short = "\n".join(selv_time_csv.split("\n")[:61])  # the first minute
+    cyc = put(scratch, mutate(short, ops), ".csv")
+    out = scratch / f"s{next(_counter)}"
+    status, err = cli(["simulate", "--cycle", cyc, "--controller", "rb", "--out", out, "--json"],
+                      capsys)
+    assert out.exists() == (status == 0)
+    if status == 2:
+        assert cyc.name in err  # the problem is the cycle file: it is named
+
+
 @FEW
 @given(ops=mutations)
 def test_cli_cycles_plot_mutated_cycle(scratch, capsys, selv_csv, ops):
@@ -612,3 +649,19 @@ def test_cli_subprocess_one_line_no_traceback(tmp_path, argv):
     assert proc.stderr.startswith("error: ") and proc.stderr.count("\n") == 1, proc.stderr
     assert "Traceback" not in proc.stderr
     assert not out.exists()
+
+
+# --- heavier profile (pytest -m slow) -----------------------------------------------------
+
+@pytest.mark.slow
+@settings(FUZZ, max_examples=300)
+@given(ops=st.lists(mutation, min_size=1, max_size=12), which=st.integers(0, 2))
+def test_slow_whole_vdri_files_mutated_and_driven(scratch, vecto_dir, ops, which):
+    name = ("LongHaul.vdri", "RegionalDelivery.vdri", "UrbanDelivery.vdri")[which]
+    text = (vecto_dir / name).read_text(encoding="utf-8-sig")
+    result = read_both(put(scratch, mutate(text, ops), ".vdri"))
+    if not isinstance(result, InputError):
+        try:
+            drive(result)
+        except InputError as err:
+            assert len(str(err).splitlines()) == 1

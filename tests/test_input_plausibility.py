@@ -244,3 +244,18 @@ def test_study_refuses_an_implausible_cycle_file_before_any_run(tmp_path, capsys
                           "rb", "--duration", "10", "--jobs", "1", "--out", str(out)], capsys)
     assert status == 2 and "fast.csv:3: speed 200 km/h" in err
     assert not (out / "results.csv").exists()
+
+
+# --- ambiguous columns --------------------------------------------------------------------
+
+@pytest.mark.parametrize("header, words", [
+    ("s_m,S_M,v_kmh,grade_pct", "column 'S_M' appears twice"),
+    ("s_m,v_kmh,<v>,grade_pct", "columns 'v_kmh' and '<v>' both give speed"),
+    ("s_m,v_kmh,v_m_s,grade_pct", "columns 'v_kmh' and 'v_m_s' both give speed"),
+])
+def test_repeated_or_ambiguous_columns_are_refused(tmp_path, header, words):
+    # before: one of the two was used silently
+    p = tmp_path / "c.csv"
+    p.write_text(f"{header}\n0,0,10,0\n100,100,10,0\n")
+    with pytest.raises(InputError, match=f"c.csv:1: {words}"):
+        read_cycle_file(p)

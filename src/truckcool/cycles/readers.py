@@ -170,6 +170,9 @@ def cycle_from_table(table: Table, name: str | None = None, *,
         _check(table, t < 0, "negative time")
         if len(t) < 2:
             raise InputError("a time-based cycle needs at least two rows", path=table.path)
+        if np.floor(t[-1]) - np.floor(t[0]) < 1:  # it is resampled at whole seconds
+            raise InputError(f"a time-based cycle must span at least one whole second, this "
+                             f"one ends at {t[-1]:g} s", path=table.path, line=table.line_of(-1))
         _check(table, t - t[0] > CYCLE_MAX_DURATION_S,
                f"cycle longer than {CYCLE_MAX_DURATION_S:g} s (time in s expected)")
         s = np.concatenate([[0.0], np.cumsum(np.diff(t) * 0.5 * (v[1:] + v[:-1]) / 3.6)])

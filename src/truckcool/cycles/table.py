@@ -134,8 +134,8 @@ def pick_column(table: Table, aliases: tuple[str, ...], what: str) -> np.ndarray
     Two columns that both match (``<v>`` and ``v_kmh``) are refused: which one is meant is
     not for the reader to guess.
     """
-    lower = {h.lower(): h for h in table.header}
-    found = [lower[a.lower()] for a in aliases if a.lower() in lower]
+    wanted = {a.lower() for a in aliases}
+    found = [h for h in table.header if h.lower() in wanted]  # in header order
     if len(found) > 1:
         raise InputError(f"columns '{found[0]}' and '{found[1]}' both give {what}; keep one",
                          path=table.path, line=table.header_line)

@@ -296,7 +296,14 @@ def read_campaign(path: str | Path, mapping: dict[str, str] | None = None, *,
     values = {q: _numeric(path, raw[col], col, first_row, row_word) for q, (col, _) in found.items()}
     for q, (col, unit) in found.items():
         factor, offset = _QUANTITIES[q][unit]
-        values[q] = factor * values[q] + offset
+        with np.errstate(over="ignore", invalid="ignore"):
+            converted = factor * values[q] + offset
+        bad = np.flatnonzero(~np.isfinite(converted))
+        if bad.size:  # e.g. 1e308 kW: finite as written, infinite in W
+            i = int(bad[0])
+            raise InputError(f"column '{col}': value {values[q][i]:.6g} is out of range "
+                             f"({row_word} {first_row + i})", path=path)
+        values[q] = converted
         _check_range(path, q, col, values[q], first_row, row_word)
     t = values["t"]
     _check_time(path, found["t"][0], t, first_row, row_word)
