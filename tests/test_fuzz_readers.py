@@ -27,12 +27,13 @@ from hypothesis import strategies as st
 from hypothesis.control import currently_in_test_context
 
 from truckcool.cli.main import main
-from truckcool.cycles import drive, load_cycle, read_cycle_file
+from truckcool.cycles import load_cycle, read_cycle_file
 from truckcool.cycles.selv import selv_like_cycle
 from truckcool.errors import InputError
 from truckcool.identification import BenchSettings, SensorNoise, read_campaign, run_bench
 from truckcool.params import Params, load_params, params_to_toml
 from truckcool.simulation.cases import load_run_config
+from truckcool.vehicle import drive
 from truckcool.vehicle.disturbances import ComponentData
 from truckcool.vehicle.maps import (
     DATA_DIR,

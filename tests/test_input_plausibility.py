@@ -14,9 +14,10 @@ import pytest
 
 from truckcool import params as tc_params
 from truckcool.cli.main import main
-from truckcool.cycles import drive, load_cycle, read_cycle_file, readers
+from truckcool.cycles import load_cycle, read_cycle_file, readers
 from truckcool.cycles.selv import selv_like_cycle
 from truckcool.errors import InputError
+from truckcool.vehicle import drive
 
 VECTO = ("vecto-long-haul", "vecto-regional-delivery", "vecto-urban-delivery")
 

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import click
 
 from truckcool.cli.options import cycles_dir_option, force_option
 from truckcool.errors import InputError
-from truckcool.fileio import atomic_path, save_figure
+from truckcool.fileio import atomic_path, json_text, save_figure
 
 
 @click.group("cycles")
@@ -29,8 +28,9 @@ def list_cmd() -> None:
 
 
 def _stats(name: str, cycles_dir, force: bool):
-    from truckcool.cycles import drive, load_cycle
+    from truckcool.cycles import load_cycle
     from truckcool.cycles.stats import cycle_statistics
+    from truckcool.vehicle import drive
 
     cycle = load_cycle(name, cycles_dir, allow_implausible=force)
     trace = drive(cycle)
@@ -47,7 +47,7 @@ def show_cmd(cycle: str, as_json: bool, cycles_dir, force: bool) -> None:
     _, _, st = _stats(cycle, cycles_dir, force)
     d = st.to_dict()
     if as_json:
-        click.echo(json.dumps(d, indent=2))
+        click.echo(json_text(d))
         return
     click.echo(f"cycle              {st.name}")
     click.echo(f"distance           {st.distance_km:.2f} km")
@@ -69,16 +69,14 @@ def show_cmd(cycle: str, as_json: bool, cycles_dir, force: bool) -> None:
 @force_option
 def plot_cmd(cycle: str, output: Path, cycles_dir, force: bool) -> None:
     """Speed and grade of CYCLE over distance (like the paper's Fig. 10)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     if output.suffix.lower() != ".png":
         raise InputError("the plot is written as PNG: give an output file ending in .png",
                          path=output)
     cyc, trace, st = _stats(cycle, cycles_dir, force)
-    fig, ax = plt.subplots(figsize=(10, 3.6), constrained_layout=True)
+    fig = Figure(figsize=(10, 3.6), layout="constrained")
+    ax = fig.subplots()
     km = trace.s_m / 1000.0
     ax.plot(km, trace.v_kmh, lw=0.7, color="tab:blue", label="speed")
     ax.set_xlabel("distance (km)")
@@ -108,7 +106,8 @@ def disturbances_cmd(cycle: str, ambient_c: float, output: Path, cycles_dir, for
     df = build_disturbances(load_cycle(cycle, cycles_dir, allow_implausible=force), ambient_c)
     meta = {k: v for k, v in df.attrs.items() if k != "energy_kwh"}
     out = df.copy()
-    out.attrs = {"truckcool": json.dumps({**meta, "energy_kwh": df.attrs["energy_kwh"]})}
+    out.attrs = {"truckcool": json_text({**meta, "energy_kwh": df.attrs["energy_kwh"]},
+                                        indent=None)}
     with atomic_path(output) as tmp:
         out.to_parquet(tmp, index=False)
     click.echo(f"wrote {output}: {len(df)} s, {df.attrs['distance_km']:.1f} km, "

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 from pathlib import Path
@@ -14,7 +13,7 @@ from rich.table import Table
 
 from truckcool.cli.options import force_option
 from truckcool.estimation import ESTIMATOR_KINDS
-from truckcool.fileio import atomic_path, json_safe
+from truckcool.fileio import atomic_path, json_text
 from truckcool.simulation import CONTROLLER_KINDS, run_case
 
 
@@ -66,6 +65,25 @@ def _print_summary(summary: dict, out: Path) -> None:
                                           else ""))
 
 
+def _forecast_table(kind: str | None, error: float | None) -> dict | None:
+    """The ``[forecast]`` overrides of ``--forecast`` / ``--forecast-error``."""
+    from truckcool.forecast import FORECAST_KINDS
+
+    table: dict = {}
+    if kind is not None:
+        if kind in FORECAST_KINDS and kind != "file":
+            table["kind"] = kind
+        elif kind == "file" or not Path(kind).suffix:
+            raise click.BadParameter(f"'{kind}': choose perfect, hold, route, noisy or a "
+                                     "forecast file",
+                                     param_hint="--forecast")
+        else:
+            table.update(kind="file", file=kind)
+    if error is not None:
+        table["speed_error" if table.get("kind") == "route" else "error"] = error
+    return table or None
+
+
 @click.command()
 @click.option("--cycle", default="selv-like", show_default=True,
               help="Named cycle (selv-like, vecto-long-haul, vecto-regional-delivery, "
@@ -93,10 +111,19 @@ def _print_summary(summary: dict, out: Path) -> None:
 @click.option("--sensor-noise", "sensor_noise_k", type=float,
               help="White noise standard deviation of the estimator's sensors, K [default 0.3].")
 @click.option("--seed", type=int, default=0, show_default=True,
-              help="Seed of the sensor noise.")
+              help="Seed of the sensor noise and of the forecast errors.")
+@click.option("--forecast", "forecast_kind", metavar="perfect|hold|route|noisy|FILE",
+              help="What the NMPC is told about the next 120 s: perfect (the paper's), hold "
+                   "(current values held), route (route known, traffic not: loads from the "
+                   "vehicle model), noisy (errors growing with lead time) or a forecast "
+                   "file (CSV/Parquet: t_s, lead_s and the disturbance columns) [default: the "
+                   "config's [forecast], else perfect].")
+@click.option("--forecast-error", type=float,
+              help="noisy: 1-sigma relative error at 120 s ahead (0.3 = 30 %; ambient 10 K x "
+                   "this) [default 0.3]; route: the speed error [default 0.1].")
 @force_option
 def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, as_json,
-             estimator, sensor_noise_k, seed, force):
+             estimator, sensor_noise_k, seed, forecast_kind, forecast_error, force):
     """Run one controller over one cycle at one ambient temperature."""
     name = Path(cycle).stem if os.sep in cycle or cycle.endswith((".vdri", ".csv")) else cycle
     out = out or Path("out") / (f"{name}-{ambient_c:g}C-{controller}"
@@ -113,6 +140,7 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
         case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir, params_file=config,
                         duration_s=duration_s, keep_timeseries=True, progress=report,
                         estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed,
+                        forecast=_forecast_table(forecast_kind, forecast_error),
                         allow_implausible=force)
     out.mkdir(parents=True, exist_ok=True)
     summary = case.summary
@@ -122,7 +150,7 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
         frame = case.estimator.to_pandas()
         _write_atomic(out / "estimates.parquet", lambda p: frame.to_parquet(p, index=False))
     # strict JSON: an undefined figure (e_CS of a run without distance) is null, not NaN
-    text = json.dumps(json_safe(summary), indent=2, allow_nan=False)
+    text = json_text(summary)
     _write_atomic(out / "summary.json", lambda p: Path(p).write_text(text))
     if as_json:
         click.echo(text)
