@@ -11,6 +11,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
+from truckcool.cli.options import force_option
 from truckcool.cli.outputs import (
     finish_simulate,
     no_html_option,
@@ -132,8 +133,10 @@ def _forecast_table(kind: str | None, error: float | None) -> dict | None:
                    "this) [default 0.3]; route: the speed error [default 0.1].")
 @overwrite_option
 @no_html_option
+@force_option
 def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, as_json,
-             estimator, sensor_noise_k, seed, forecast_kind, forecast_error, overwrite, no_html):
+             estimator, sensor_noise_k, seed, forecast_kind, forecast_error, overwrite, no_html,
+             force):
     """Run one controller over one cycle at one ambient temperature.
 
     The default --out is out/<cycle>-<ambient>C-<controller>, with a short hash of the
@@ -158,7 +161,8 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
 
         case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir, config=run_config,
                         duration_s=duration_s, keep_timeseries=True, progress=report,
-                        estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed)
+                        estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed,
+                        allow_implausible=force)
     out.mkdir(parents=True, exist_ok=True)
     summary = {**case.summary, "provenance": RUN_JSON}
     written = ["timeseries.parquet", "summary.json", "t_cl1.png", "actuators.png",

@@ -43,7 +43,8 @@ column and the row; for CSV the row is the file's line number): a required colum
 column whose unit does not parse (``t_cl1_f``) or that appears twice; a value that is not a
 number; missing values in a run longer than ``MAX_GAP_SAMPLES`` (shorter interior runs are
 filled linearly, runs at the start or the end are refused); time not strictly increasing or
-not on a uniform step (a gap); a temperature outside -40..200 degC; a negative speed, flow or
+not on a uniform step (a gap); a temperature outside -40..200 degC (the ambient:
+outside :data:`truckcool.params.AMBIENT_RANGE_C`, -40..60 degC); a negative speed, flow or
 loss; fewer than two rows.
 """
 
@@ -58,7 +59,7 @@ import pandas as pd
 from truckcool.errors import InputError
 from truckcool.fileio import atomic_path
 from truckcool.identification.sources import derive_heat_loads
-from truckcool.params import read_toml
+from truckcool.params import AMBIENT_RANGE_C, read_toml
 
 MAX_GAP_SAMPLES = 3
 """Longest run of missing samples in a column that is filled by linear interpolation."""
@@ -212,6 +213,8 @@ def _read_table(path: Path) -> tuple[pd.DataFrame, int]:
     """Raw string table and the file line of its first data row (CSV) or 1 (Parquet: row)."""
     if not path.exists():
         raise InputError("file not found", path=path)
+    if path.is_dir() and path.suffix.lower() not in (".parquet", ".pq"):  # a dataset folder is ok
+        raise InputError("is a folder, not a file", path=path)
     if path.suffix.lower() in (".parquet", ".pq"):
         try:
             frame = pd.read_parquet(path)
@@ -293,7 +296,14 @@ def read_campaign(path: str | Path, mapping: dict[str, str] | None = None, *,
     values = {q: _numeric(path, raw[col], col, first_row, row_word) for q, (col, _) in found.items()}
     for q, (col, unit) in found.items():
         factor, offset = _QUANTITIES[q][unit]
-        values[q] = factor * values[q] + offset
+        with np.errstate(over="ignore", invalid="ignore"):
+            converted = factor * values[q] + offset
+        bad = np.flatnonzero(~np.isfinite(converted))
+        if bad.size:  # e.g. 1e308 kW: finite as written, infinite in W
+            i = int(bad[0])
+            raise InputError(f"column '{col}': value {values[q][i]:.6g} is out of range "
+                             f"({row_word} {first_row + i})", path=path)
+        values[q] = converted
         _check_range(path, q, col, values[q], first_row, row_word)
     t = values["t"]
     _check_time(path, found["t"][0], t, first_row, row_word)
@@ -341,10 +351,12 @@ def _numeric(path, column: pd.Series, name: str, first_row: int, row_word: str) 
 def _check_range(path, quantity: str, name: str, v: np.ndarray, first_row: int,
                  row_word: str) -> None:
     if quantity in _TEMPERATURES:
-        bad = np.flatnonzero((v < T_MIN_C) | (v > T_MAX_C))
+        # the ambient has the narrower range of the model's property fits (params.AMBIENT_RANGE_C)
+        lo, hi = AMBIENT_RANGE_C if quantity == "t_amb" else (T_MIN_C, T_MAX_C)
+        bad = np.flatnonzero((v < lo) | (v > hi))
         if bad.size:
             i = int(bad[0])
-            raise InputError(f"column '{name}': {v[i]:.6g} degC is outside {T_MIN_C:g}..{T_MAX_C:g}"
+            raise InputError(f"column '{name}': {v[i]:.6g} degC is outside {lo:g}..{hi:g}"
                              f" degC ({row_word} {first_row + i}); check the unit", path=path)
     elif quantity in _NON_NEGATIVE:
         bad = np.flatnonzero(v < 0)

@@ -18,7 +18,7 @@ from truckcool.control import Controller, PIController, RuleBasedController
 from truckcool.errors import InputError
 from truckcool.estimation import Estimator, make_estimator
 from truckcool.forecast import ForecastSettings, make_forecast
-from truckcool.params import validate_section
+from truckcool.params import check_ambient_c, validate_section
 from truckcool.simulation.config import (
     CONTROLLER_KINDS,
     RunConfig,
@@ -82,7 +82,8 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
              progress=None, estimator: str | None = None, sensor_noise_k: float | None = None,
              seed: int = 0, config: RunConfig | None = None,
              forecast: dict[str, Any] | None = None,
-             disturbances: str | Path | pd.DataFrame | None = None) -> CaseResult:
+             disturbances: str | Path | pd.DataFrame | None = None,
+             allow_implausible: bool = False) -> CaseResult:
     """Build the disturbances of ``cycle`` at ``ambient_c`` and run ``controller`` on them.
 
     Parameters
@@ -90,7 +91,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
     cycle : str
         A named cycle (``selv-like``, ``vecto-long-haul``, ...) or a path to a cycle file.
     ambient_c : float
-        Constant ambient temperature, degC.
+        Constant ambient temperature, degC, within :data:`truckcool.params.AMBIENT_RANGE_C`.
     controller : {"rb", "pi", "pi-tuned", "nmpc"}
     cycles_dir : path, optional
         Folder of the VECTO cycles (else ``TRUCKCOOL_CYCLES_DIR``).
@@ -99,7 +100,8 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
     params_file : path, optional
         A run configuration TOML (see :mod:`truckcool.simulation.config`).
     duration_s : float, optional
-        Keep only the first ``duration_s`` seconds of the cycle.
+        Keep only the first ``duration_s`` seconds of the cycle (at least 2 s, at most the
+        cycle's length as driven).
     keep_timeseries : bool
         Return the 1 Hz time series as a DataFrame too.
     progress : callable, optional
@@ -122,8 +124,15 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         Measured or logged 1 Hz disturbances to run on instead of the cycle's
         (:func:`truckcool.simulation.disturbance_file.read_disturbances`); ``cycle`` is then
         ignored and ``ambient_c`` fills a missing ``t_amb_c`` column (None: the file's).
+    allow_implausible : bool
+        Let the cycle plausibility warnings pass (CLI ``--force``, see
+        :func:`truckcool.cycles.readers.check_plausible`).
     """
     t0 = time.perf_counter()
+    if ambient_c is not None or disturbances is None:
+        ambient_c = check_ambient_c(ambient_c)
+    if duration_s is not None and not duration_s >= 2:  # also refuses NaN
+        raise InputError(f"duration must be at least 2 s, got {duration_s}")
     if config is None:
         config = load_run_config(params_file, nmpc_overrides=nmpc)
     elif params_file is not None or nmpc:
@@ -133,19 +142,24 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
     est = make_estimator(estimator, config.controller_params, sensor_noise_k=sensor_noise_k,
                          settings=config.estimator)
     if disturbances is None:
+        from truckcool.cycles import load_cycle
         from truckcool.vehicle import build_disturbances
 
-        dist = build_disturbances(cycle, float(ambient_c), cycles_dir=cycles_dir,
-                                  vehicle_params=config.vehicle)
+        cyc = load_cycle(cycle, cycles_dir, allow_implausible=allow_implausible)
+        dist = build_disturbances(cyc, ambient_c, vehicle_params=config.vehicle)
     elif isinstance(disturbances, pd.DataFrame):
         dist = disturbances
     else:
         from truckcool.simulation.disturbance_file import read_disturbances
 
-        dist = read_disturbances(disturbances, None if ambient_c is None else float(ambient_c))
+        dist = read_disturbances(disturbances, ambient_c)
     if duration_s is not None:
-        if duration_s < 2:
-            raise InputError(f"duration must be at least 2 s, got {duration_s}")
+        length_s = float(dist["t_s"].iloc[-1])
+        if duration_s > length_s + 1.0:  # 1 s: the 1 Hz sampling of the drive
+            raise InputError(f"duration {duration_s:g} s is longer than cycle "
+                             f"'{dist.attrs.get("cycle", cycle)}' "
+                             f"({length_s:g} s as driven); give at most {length_s:g} s or "
+                             f"leave it out")
         attrs = dict(dist.attrs)
         dist = dist[dist["t_s"] <= duration_s].reset_index(drop=True)
         dist.attrs.update(attrs)
