@@ -157,7 +157,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         length_s = float(dist["t_s"].iloc[-1])
         if duration_s > length_s + 1.0:  # 1 s: the 1 Hz sampling of the drive
             raise InputError(f"duration {duration_s:g} s is longer than cycle "
-                             f"'{dist.attrs.get("cycle", cycle)}' "
+                             f"'{dist.attrs.get('cycle', cycle)}' "
                              f"({length_s:g} s as driven); give at most {length_s:g} s or "
                              f"leave it out")
         attrs = dict(dist.attrs)
