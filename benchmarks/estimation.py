@@ -96,7 +96,7 @@ def main() -> None:
                   f"{s['t_cl1_mean_c']:.3f} / {s['t_cl1_max_c']:.3f}  T_M max "
                   f"{s['t_m_max_c']:.2f}")
             print("      RMSE / max after " f"{s['est_settle_time_s']:g} s, K: " + ", ".join(
-                f"{n.removesuffix('_c')} {s[f'est_rmse_{n}']:.3f}/{s[f'est_max_err_{n}']:.3f}"
+                f"{n.removesuffix('_c')} {s['est_rmse_' + n.removesuffix('_c') + '_k']:.3f}/{s['est_max_err_' + n.removesuffix('_c') + '_k']:.3f}"
                 for n in STATE_NAMES))
 
     c = config.controller_params.circuit
@@ -108,7 +108,7 @@ def main() -> None:
           f"{s['energy_kwh']:.4f} ({100 * (s['energy_kwh'] / ref['energy_kwh'] - 1):+.2f} %), "
           f"T_cl1 {s['t_cl1_mean_c']:.3f} / {s['t_cl1_max_c']:.3f}")
     print("      RMSE / max after " f"{s['est_settle_time_s']:g} s, K: " + ", ".join(
-        f"{n.removesuffix('_c')} {s[f'est_rmse_{n}']:.3f}/{s[f'est_max_err_{n}']:.3f}"
+        f"{n.removesuffix('_c')} {s['est_rmse_' + n.removesuffix('_c') + '_k']:.3f}/{s['est_max_err_' + n.removesuffix('_c') + '_k']:.3f}"
         for n in STATE_NAMES))
 
     print("\nobservability from T_cl1, T_cl2 (rank of the 1 s linearisation's O matrix)")

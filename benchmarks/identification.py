@@ -59,7 +59,7 @@ def main() -> None:
     for sig, windows in rep.metrics_json().items():
         for w, m in windows.items():
             paper = PAPER_TABLE5[sig] if w == "validation" else ("", "", "")
-            print(f"{sig:7s} {w:15s} {m['r2']:6.3f} {m['rmse_c']:7.2f} {m['nrmse_pct']:8.2f}   "
+            print(f"{sig:7s} {w:15s} {m['r2']:6.3f} {m['rmse_k']:7.2f} {m['nrmse_pct']:8.2f}   "
                   f"{paper[0]} {paper[1]} {paper[2]}")
     print()
     truth = CircuitParams()

@@ -125,10 +125,10 @@ def test_converges_from_10k_wrong_motor_and_oil(selv_35):
     assert err[0, 0] == pytest.approx(10.0) and err[0, 1] == pytest.approx(10.0)
     late = t >= ekf.settings.settle_time_s
     assert np.max(np.abs(err[late])) < 1.0
-    assert res.summary["est_max_err_t_m_c"] < 1.0
-    assert res.summary["est_max_err_t_oil_c"] < 1.0
+    assert res.summary["est_max_err_t_m_k"] < 1.0
+    assert res.summary["est_max_err_t_oil_k"] < 1.0
     # the coolant estimates beat the raw 0.3 K readings (the filter smooths)
-    assert res.summary["est_rmse_t_cl1_c"] < 0.3
+    assert res.summary["est_rmse_t_cl1_k"] < 0.3
 
 
 def test_covariance_stays_symmetric_positive_definite(selv_35):
@@ -264,7 +264,7 @@ def test_nmpc_closed_loop_with_ekf(selv_35):
     est = simulate(nmpc.NMPCController(nmpc.NMPCConfig(), Params()), dist,
                    estimator=ExtendedKalmanFilter(), seed=3).summary
     assert abs(est["t_cl1_max_c"] - ref["t_cl1_max_c"]) < T_CL1_MAX_MARGIN_K
-    assert est["est_max_err_t_m_c"] < 1.0
+    assert est["est_max_err_t_m_k"] < 1.0
     assert est["energy_kwh"] == pytest.approx(ref["energy_kwh"], rel=0.1)
 
 
@@ -277,8 +277,8 @@ def test_mismatched_filter_model_still_tracks_coolant(selv_35):
                                  "alpha_m_air_w_per_m2_k": 0.7 * c.alpha_m_air_w_per_m2_k})
     ekf = ExtendedKalmanFilter(params=wrong)
     s = _run_pi(selv_35, ekf, seed=4).summary
-    assert s["est_rmse_t_cl1_c"] < 0.3
-    assert s["est_max_err_t_m_c"] < 5.0
+    assert s["est_rmse_t_cl1_k"] < 0.3
+    assert s["est_max_err_t_m_k"] < 5.0
 
 
 def test_same_seed_same_run_other_seed_other_noise(selv_35):
@@ -289,7 +289,7 @@ def test_same_seed_same_run_other_seed_other_noise(selv_35):
     ha, hb, hc = (e.history for e in ekfs)
     assert np.array_equal(ha["reading_c"], hb["reading_c"])
     assert np.array_equal(ha["estimate_c"], hb["estimate_c"])
-    assert a.summary["est_rmse_t_m_c"] == b.summary["est_rmse_t_m_c"]
+    assert a.summary["est_rmse_t_m_k"] == b.summary["est_rmse_t_m_k"]
     assert not np.array_equal(ha["reading_c"], hc["reading_c"])
 
 
@@ -304,12 +304,12 @@ def test_run_case_and_cli_take_an_estimator(tmp_path, capsys):
     assert main(["simulate", "--controller", "pi", "--duration", "120", "--estimator", "ekf",
                  "--out", str(out), "--json"]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["estimator"] == "ekf" and "est_rmse_t_m_c" in summary
-    assert summary["est_max_err_t_m_c"] is None  # 120 s run, settling time 600 s
+    assert summary["estimator"] == "ekf" and "est_rmse_t_m_k" in summary
+    assert summary["est_max_err_t_m_k"] is None  # 120 s run, settling time 600 s
     est = pd.read_parquet(out / "estimates.parquet")
     assert len(est) == 120 and {"t_m_est_c", "t_m_std_k", "t_m_true_c", "t_cl1_reading_c"} <= set(est)
     rmse = float(np.sqrt(np.mean((est["t_m_est_c"] - est["t_m_true_c"]) ** 2)))
-    assert rmse == pytest.approx(summary["est_rmse_t_m_c"])
+    assert rmse == pytest.approx(summary["est_rmse_t_m_k"])
     capsys.readouterr()
     bad = tmp_path / "bad"
     assert main(["simulate", "--controller", "pi", "--duration", "60", "--estimator", "ekf", "--sensor-noise", "-1",

@@ -101,7 +101,7 @@ def test_metrics_against_hand_calculation():
     y = np.array([10.0, 12.0, 14.0, 16.0])
     yhat = y + np.array([1.0, -1.0, 1.0, -1.0])
     m = signal_metrics(y, yhat)
-    assert m["rmse_c"] == pytest.approx(1.0)
+    assert m["rmse_k"] == pytest.approx(1.0)
     assert m["nrmse_pct"] == pytest.approx(100 / 6)  # range 6 K
     assert m["r2"] == pytest.approx(1 - 4 / 20)  # SS_tot = 9 + 1 + 1 + 9
     assert signal_metrics(y, np.full(4, y.mean()))["r2"] == pytest.approx(0.0)
@@ -213,7 +213,7 @@ def test_estimated_sensor_offsets_remove_the_bias(noisy_short):
     true_offsets = (noisy_short.measured() - exact.measured())[:200].mean(axis=0)
     settings = FitSettings(estimate_offsets=True)
     rep = identify_and_validate(noisy_short, split_min=SHORT.split_s / 60, settings=settings)
-    est = rep.fit.offsets_c
+    est = rep.fit.offsets_k
     np.testing.assert_allclose(est[[0, 2]] - est[1], true_offsets[[0, 2]] - true_offsets[1],
                                atol=0.3)
     final = {e.name: e.final for e in rep.fit.estimates}
@@ -221,7 +221,7 @@ def test_estimated_sensor_offsets_remove_the_bias(noisy_short):
         assert final[name] == pytest.approx(getattr(TRUTH, name), rel=0.05), name
     for windows in rep.validation.metrics.values():
         assert windows["validation"]["r2"] > 0.9 and windows["validation"]["nrmse_pct"] < 10
-    assert rep.provenance["sensor_offsets_c"]["t_oil"] == pytest.approx(est[2])
+    assert rep.provenance["sensor_offsets_k"]["t_oil"] == pytest.approx(est[2])
 
 
 def test_cli_synthetic_writes_loadable_results(tmp_path, capsys):
@@ -235,7 +235,7 @@ def test_cli_synthetic_writes_loadable_results(tmp_path, capsys):
     for windows in metrics.values():
         assert set(windows) == {"identification", "validation"}
         for m in windows.values():
-            assert set(m) == {"rmse_c", "nrmse_pct", "r2"}
+            assert set(m) == {"rmse_k", "nrmse_pct", "r2"}
     params = json.loads((out / "parameters.json").read_text())
     assert set(params["parameters"]) == set(ESTIMATED_NAMES)
     prov = params["provenance"]

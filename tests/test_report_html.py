@@ -11,9 +11,9 @@ import pytest
 
 from truckcool.cli.main import main
 from truckcool.report import figures as study_figures
-from truckcool.report.style import DEG_C, line_styles, t_cl1_guides, time_scale
 from truckcool.simulation import plots, run_case
 from truckcool.simulation.config import RunConfig, run_config_from_dict
+from truckcool.simulation.style import DEG_C, line_styles, t_cl1_guides, time_scale
 from truckcool.studies.task import TIMESERIES_COLUMNS, decimate
 
 

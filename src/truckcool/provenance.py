@@ -27,7 +27,6 @@ import json
 import platform
 import sys
 from datetime import UTC, datetime
-from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -60,31 +59,16 @@ def _canonical(obj: Any) -> str:
 
 
 def source_hash(root: str | Path | None = None) -> str:
-    """SHA-256 of the installed truckcool package: every ``.py`` file and data file.
+    """SHA-256 of the truckcool package's code and shipped data (``root``: another copy).
 
-    Files are hashed with their path relative to the package folder (``root``, default the
-    imported package's, hashed once per process), in sorted order; ``__pycache__`` is
-    skipped, so the hash changes exactly when the code or its data do.
+    The one definition is :func:`truckcool.studies.scenario.code_fingerprint` (the studies'
+    fingerprints use it too); for the installed package it is computed once per process.
     """
+    from truckcool.studies.scenario import code_fingerprint
+
     if root is None:
-        return _installed_source_hash()
-    return _tree_hash(Path(root).resolve())
-
-
-@lru_cache(maxsize=1)
-def _installed_source_hash() -> str:
-    import truckcool
-
-    return _tree_hash(Path(truckcool.__file__).resolve().parent)
-
-
-def _tree_hash(root: Path) -> str:
-    digest = hashlib.sha256()
-    for path in sorted(p for p in root.rglob("*") if p.is_file()
-                       and "__pycache__" not in p.parts and p.suffix not in (".pyc", ".pyo")):
-        digest.update(path.relative_to(root).as_posix().encode() + b"\0")
-        digest.update(hashlib.sha256(path.read_bytes()).digest())
-    return digest.hexdigest()
+        return code_fingerprint()
+    return code_fingerprint.__wrapped__(Path(root).resolve())  # uncached: a copy may change
 
 
 def platform_info() -> dict[str, str]:

@@ -178,5 +178,5 @@ def _metrics_table(report) -> Table:
         t.add_column(col)
     for sig, windows in report.metrics_json().items():
         for w, m in windows.items():
-            t.add_row(sig, w, f"{m['r2']:.3f}", f"{m['rmse_c']:.2f}", f"{m['nrmse_pct']:.2f}")
+            t.add_row(sig, w, f"{m['r2']:.3f}", f"{m['rmse_k']:.2f}", f"{m['nrmse_pct']:.2f}")
     return t

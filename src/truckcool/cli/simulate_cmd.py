@@ -60,10 +60,10 @@ def _print_summary(summary: dict, out: Path, html: bool = True) -> None:
                                   f" (noise {summary['est_sensor_noise_k']:g} K)"))
         for key, label in (("t_m_c", "T_M"), ("t_oil_c", "T_oil"), ("t_aux_c", "T_aux"),
                            ("t_cl1_c", "T_cl1")):
-            late = summary[f"est_max_err_{key}"]
+            late = summary[f"est_max_err_{key.removesuffix('_c')}_k"]
             rows.append((f"{label} estimate error: RMSE over the run / max after "
                          f"{summary['est_settle_time_s']:g} s",
-                         f"{summary[f'est_rmse_{key}']:.3f} / "
+                         f"{summary['est_rmse_' + key.removesuffix('_c') + '_k']:.3f} / "
                          + (f"{late:.3f} K" if late is not None else "- (run too short)")))
     rows.append(("wall time", f"{summary['wall_s']:.2f} s"))
     for r in rows:

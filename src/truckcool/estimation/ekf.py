@@ -345,10 +345,10 @@ class ExtendedKalmanFilter(Estimator):
             "est_settle_time_s": self.settings.settle_time_s,
         }
         for i, name in enumerate(STATE_NAMES):
-            out[f"est_rmse_{name}"] = float(np.sqrt(np.mean(err[:, i] ** 2)))
+            out[f"est_rmse_{name.removesuffix('_c')}_k"] = float(np.sqrt(np.mean(err[:, i] ** 2)))
         for i, name in enumerate(STATE_NAMES):
             # None (JSON null) when the run ends before the settling time
-            out[f"est_max_err_{name}"] = (float(np.max(np.abs(err[late, i]))) if late.any()
+            out[f"est_max_err_{name.removesuffix('_c')}_k"] = (float(np.max(np.abs(err[late, i]))) if late.any()
                                           else None)
         out["est_nis_mean"] = (self._nis_sum / self._n_corrections if self._n_corrections
                                else None)

@@ -52,9 +52,9 @@ class FitSettings:
     max_nfev: int = 100
     estimate_offsets: bool = False
     """Extension, not in the paper: also estimate a constant offset of each of the three
-    sensors (K, within +- ``offset_bound_c``); residual = simulated + offset - measured and
+    sensors (K, within +- ``offset_bound_k``); residual = simulated + offset - measured and
     the initial state is corrected by the offsets."""
-    offset_bound_c: float = 3.29
+    offset_bound_k: float = 3.29
 
 
 @dataclass
@@ -95,7 +95,7 @@ class FitResult:
     wall_s: float
     correlation: np.ndarray
     x0: np.ndarray
-    offsets_c: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    offsets_k: np.ndarray = field(default_factory=lambda: np.zeros(3))
     history: list[tuple[int, float]] = field(default_factory=list)
 
 
@@ -152,7 +152,7 @@ def fit_parameters(campaign: Campaign, *, parameters: tuple[EstimatedParameter, 
     names = tuple(p.name for p in parameters)
     n_p = len(names)
     n_b = len(OFFSET_NAMES) if settings.estimate_offsets else 0
-    bound_b = settings.offset_bound_c
+    bound_b = settings.offset_bound_k
     scale = np.array([abs(p.initial) for p in parameters])
     start_phys = np.array([(start or {}).get(p.name, p.initial) for p in parameters])
     lower = np.concatenate([[p.lower for p in parameters] / scale, np.full(n_b, -bound_b)])
@@ -218,7 +218,7 @@ def fit_parameters(campaign: Campaign, *, parameters: tuple[EstimatedParameter, 
                      n_residuals=m, nfev=int(sol.nfev), njev=int(sol.njev or 0),
                      status=int(sol.status), message=str(sol.message), wall_s=wall,
                      correlation=unc.correlation, x0=x0_meas - d_x0_d_b @ final[n_p:],
-                     offsets_c=offsets, history=history)
+                     offsets_k=offsets, history=history)
 
 
 def _estimates(parameters: tuple[EstimatedParameter, ...], start_phys: np.ndarray,

@@ -6,7 +6,7 @@ the validation window. Outputs of :func:`write_outputs` in a directory:
 * ``parameters.json``: per estimated parameter initial, final, bounds, std, 95 % interval,
   identifiable and why; the fit's provenance (data file, its SHA-256, windows, solver
   settings, evaluations, cost, wall time, truckcool version).
-* ``metrics.json``: ``{signal: {window: {rmse_c, nrmse_pct, r2}}}`` for ``t_cl1``, ``t_m``,
+* ``metrics.json``: ``{signal: {window: {rmse_k, nrmse_pct, r2}}}`` for ``t_cl1``, ``t_m``,
   ``t_oil`` and ``identification``, ``validation``.
 * ``validation.png``: measured vs simulated, both windows marked (Fig. 9).
 * ``params.toml``: every parameter with the fitted values, for ``truckcool.params.load_params``;
@@ -85,14 +85,14 @@ def identify_and_validate(campaign: Campaign, *, split_min: float = SPLIT_MIN,
     settings = settings or FitSettings()
     k = split_index(campaign, split_min)
     fit = fit_parameters(campaign.slice(0, k), start=start, settings=settings, progress=progress)
-    val = validate(campaign, fit.params, k, x0=fit.x0, offsets_c=fit.offsets_c)
+    val = validate(campaign, fit.params, k, x0=fit.x0, offsets_k=fit.offsets_k)
     provenance = {
         "data": campaign.source, "data_sha256": _sha256(campaign.source), "note": source_note,
         "samples": campaign.n_samples, "dt_s": campaign.dt_s,
         "identification_window_s": [float(campaign.t_s[0]), float(campaign.t_s[k - 1])],
         "validation_window_s": [float(campaign.t_s[k]), float(campaign.t_s[-1])],
         "validation_start": "identification window's final simulated state (free run)",
-        "sensor_offsets_c": (dict(zip(("t_cl1", "t_m", "t_oil"), map(float, fit.offsets_c),
+        "sensor_offsets_k": (dict(zip(("t_cl1", "t_m", "t_oil"), map(float, fit.offsets_k),
                                       strict=True)) if settings.estimate_offsets
                              else "not estimated (paper procedure)"),
         "initial_state_c": dict(zip(("t_m", "t_oil", "t_aux", "t_cl1", "t_cl2"),

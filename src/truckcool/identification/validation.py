@@ -27,7 +27,7 @@ def signal_metrics(measured: np.ndarray, simulated: np.ndarray) -> dict[str, flo
     """RMSE (K), NRMSE (% of the measured range) and R^2 of one signal.
 
     >>> m = signal_metrics(np.array([0.0, 1.0, 2.0]), np.array([0.0, 1.0, 2.0]))
-    >>> m["rmse_c"], m["r2"]
+    >>> m["rmse_k"], m["r2"]
     (0.0, 1.0)
     """
     measured = np.asarray(measured, float)
@@ -35,14 +35,14 @@ def signal_metrics(measured: np.ndarray, simulated: np.ndarray) -> dict[str, flo
     rmse = float(np.sqrt(np.mean(err**2)))
     span = float(measured.max() - measured.min())
     ss_tot = float(np.sum((measured - measured.mean()) ** 2))
-    return {"rmse_c": rmse,
+    return {"rmse_k": rmse,
             "nrmse_pct": 100.0 * rmse / span if span > 0 else float("inf"),
             "r2": 1.0 - float(np.sum(err**2)) / ss_tot if ss_tot > 0 else float("-inf")}
 
 
 @dataclass
 class ValidationResult:
-    """Simulated record and metrics ``{signal: {window: {rmse_c, nrmse_pct, r2}}}``."""
+    """Simulated record and metrics ``{signal: {window: {rmse_k, nrmse_pct, r2}}}``."""
 
     t_s: np.ndarray
     measured: np.ndarray
@@ -52,11 +52,11 @@ class ValidationResult:
 
 
 def validate(campaign: Campaign, params: CircuitParams, split_index: int, *, x0=None,
-             offsets_c=None) -> ValidationResult:
+             offsets_k=None) -> ValidationResult:
     """Free-run the model with ``params`` over ``campaign``; metrics on both windows.
 
     ``split_index`` is the first sample of the validation window; ``x0`` the initial state
-    (default :func:`.estimation.initial_state`); ``offsets_c`` estimated sensor offsets
+    (default :func:`.estimation.initial_state`); ``offsets_k`` estimated sensor offsets
     [T_cl1, T_M, T_oil] (K) added to the simulation to predict the readings (default none).
     """
     if not 1 < split_index < campaign.n_samples - 1:
@@ -64,8 +64,8 @@ def validate(campaign: Campaign, params: CircuitParams, split_index: int, *, x0=
     x0 = initial_state(campaign) if x0 is None else np.asarray(x0, float)
     states = Plant(params).simulate(x0, campaign.inputs()[:-1], campaign.dt_s)
     sim = states[:, list(MEASURED_STATE_INDEX)]
-    if offsets_c is not None:
-        sim = sim + np.asarray(offsets_c, float)
+    if offsets_k is not None:
+        sim = sim + np.asarray(offsets_k, float)
     meas = campaign.measured()
     windows = {"identification": slice(0, split_index),
                "validation": slice(split_index, None)}
@@ -98,7 +98,7 @@ def plot_validation(result: ValidationResult, path: str | Path, *, title: str = 
         m = result.metrics[sig]
         ax.set_ylabel(f"{labels[sig]} / degC")
         ax.set_title("   ".join(
-            f"{w}: R2 {m[w]['r2']:.3f}, RMSE {m[w]['rmse_c']:.2f} K, NRMSE {m[w]['nrmse_pct']:.2f} %"
+            f"{w}: R2 {m[w]['r2']:.3f}, RMSE {m[w]['rmse_k']:.2f} K, NRMSE {m[w]['nrmse_pct']:.2f} %"
             for w in WINDOWS), fontsize=8)
         ax.grid(alpha=0.3)
     axes[0].legend(loc="lower right", fontsize=8)

@@ -16,7 +16,7 @@ from matplotlib.figure import Figure  # no pyplot: no global state, no backend s
 
 from truckcool.fileio import save_figure
 from truckcool.report import paper
-from truckcool.report.style import (
+from truckcool.simulation.style import (
     CONTROLLER_STYLE,
     DEG_C,
     controller_style,

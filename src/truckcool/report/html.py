@@ -34,7 +34,7 @@ from truckcool.errors import InputError
 from truckcool.fileio import json_text, write_text
 from truckcool.provenance import RUN_JSON, read_run_json, recorded_config
 from truckcool.report import paper
-from truckcool.report.style import (
+from truckcool.simulation.style import (
     DEG_C,
     GUIDE_PLOTLY,
     HEAT_LOAD_LABEL,
@@ -384,6 +384,11 @@ def validation_figure(val: pd.DataFrame):
     return fig
 
 
+def _bound(v, missing: str) -> str:
+    """An interval end; JSON null is an unbounded (infinite) one."""
+    return missing if v is None else f"{v:.4g}"
+
+
 def _identify_report(out: Path) -> tuple[str, list[tuple[str, str]]]:
     pj = json.loads((out / "parameters.json").read_text())
     params, prov = pj["parameters"], pj.get("provenance", {})
@@ -395,7 +400,8 @@ def _identify_report(out: Path) -> tuple[str, list[tuple[str, str]]]:
         lo, hi = p.get("ci95") or (None, None)
         row = [name, p.get("unit", ""), f"{p['initial']:.5g}", f"{p['final']:.5g}",
                "-" if p.get("std") is None else f"{p['std']:.3g}",
-               "-" if lo is None else f"{lo:.4g} .. {hi:.4g}",
+               "-" if lo is None and hi is None else
+               f"{_bound(lo, '-inf')} .. {_bound(hi, 'inf')}",
                "yes" if p.get("identifiable") else "no", p.get("reason", "")]
         if truth:
             row.append(f"{truth[name]:.5g}" if name in truth else "-")
@@ -411,7 +417,7 @@ def _identify_report(out: Path) -> tuple[str, list[tuple[str, str]]]:
                 pref = ([f"{ref.r2:.2f}", f"{ref.nrmse_pct:.2f}"] if ref and w == "validation"
                         else ["-", "-"])
                 mrows.append([_SIGNAL_NAMES.get(sig, sig), w, f"{m['r2']:.3f}",
-                              f"{m['rmse_c']:.3f}", f"{m['nrmse_pct']:.2f}", *pref])
+                              f"{m['rmse_k']:.3f}", f"{m['nrmse_pct']:.2f}", *pref])
         sections.append(("Validation metrics", _table(
             "metrics", ["signal", "window", "R\u00b2", "RMSE (K)", "NRMSE (%)",
                         "paper R\u00b2 (Table 5)", "paper NRMSE (%)"], mrows)))

@@ -57,7 +57,7 @@ def results_frame(records: Sequence[dict[str, Any] | None]) -> pd.DataFrame:
 
 def _name(controller: str) -> str:
     """The readable controller name of the figures' legends (NMPC, PI (paper), RB...)."""
-    from truckcool.report.style import controller_style
+    from truckcool.simulation.style import controller_style
 
     return controller_style(controller).name
 

@@ -3,7 +3,7 @@ speeds, cooling power.
 
 Figures are :class:`matplotlib.figure.Figure` objects, not pyplot's: no global figure state and
 no backend chosen at import, so a user's interactive backend is left alone. Names, units, the
-time unit and the guide lines come from :mod:`truckcool.report.style`.
+time unit and the guide lines come from :mod:`truckcool.simulation.style`.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ def plot_result(result, out_dir, *, config=None) -> list[Path]:
     package defaults) sets the T_cl1 guides: the reference of NMPC and PI, the fan switch
     points of the rule-based controller, and the 60 degC limit.
     """
-    from truckcool.report.style import (
+    from truckcool.simulation.style import (
         DEG_C,
         HEAT_LOAD_LABEL,
         controller_style,
