@@ -357,4 +357,4 @@ def test_full_day_pi_with_ekf_matches_perfect_measurement():
     assert abs(est["t_cl1_max_c"] - ref["t_cl1_max_c"]) < 0.1
     assert abs(est["t_cl1_mean_c"] - ref["t_cl1_mean_c"]) < 0.05
     assert est["energy_kwh"] == pytest.approx(ref["energy_kwh"], rel=0.005)
-    assert max(est[f"est_max_err_{n}"] for n in STATE_NAMES) < 1.0
+    assert max(est[f"est_max_err_{n.removesuffix('_c')}_k"] for n in STATE_NAMES) < 1.0
