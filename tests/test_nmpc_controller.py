@@ -219,3 +219,28 @@ def test_a_bug_in_the_solver_surfaces_while_a_solver_failure_falls_back(monkeypa
     monkeypatch.undo()
     with pytest.raises(ValueError, match="preview must have shape"):
         ctrl.step(Measurement(0.0, x, d, np.zeros((5, 3)), Command(1000.0, 3000.0)))
+
+
+def test_offset_free_nmpc_undoes_a_model_error(tmp_path):
+    """With R_aux,cl 20 % low in its model, the plain NMPC over-cools (more energy, a cooler
+    coolant); the offset-free one estimates the coolant heat it mispredicts and comes back to
+    the nominal trade-off, and without a model error it changes next to nothing."""
+    from truckcool.simulation import run_case
+
+    def run(toml: str, name: str):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(toml)
+        return run_case("selv-like", 35.0, "nmpc", params_file=path,
+                        duration_s=3 * 3600).summary
+
+    wrong = "[controller_circuit]\nr_aux_cl_k_per_w = 6.0e-4\n"
+    nominal, plain = run("", "nominal"), run(wrong, "plain")
+    fixed = run(wrong + "[nmpc]\noffset_free = true\n", "fixed")
+    exact = run("[nmpc]\noffset_free = true\n", "exact")
+    e0, t0 = nominal["energy_kwh"], nominal["t_cl1_mean_c"]
+    assert plain["energy_kwh"] > 1.03 * e0 and plain["t_cl1_mean_c"] < t0 - 0.1  # over-cools
+    assert abs(fixed["energy_kwh"] - e0) < 0.3 * abs(plain["energy_kwh"] - e0)
+    assert abs(fixed["t_cl1_mean_c"] - t0) < 0.3 * abs(plain["t_cl1_mean_c"] - t0)
+    assert fixed["nmpc_bias_w_mean"] < -1000.0  # the model over-predicts the coolant heat
+    assert exact["energy_kwh"] == pytest.approx(e0, rel=0.005)
+    assert abs(exact["nmpc_bias_w_mean"]) < 200.0

@@ -14,8 +14,10 @@ def test_conditions_cover_the_issue_and_only_affected_controllers_run():
     conds = conditions({"m_oil_kg": 8.9, "a1_rad": 0.05})
     names = [c.name for c in conds]
     assert names[:5] == ["nominal", "noisy 10 %", "noisy 30 %", "route", "hold"]
-    assert "identified model" in names and names[-1].startswith("EKF")
-    assert len(conds) == 1 + 4 + 1 + 8 + 1
+    assert "identified model" in names and "EKF (T_cl1, T_cl2 sensors)" in names
+    assert len(conds) == 1 + 4 + 1 + 8 + 1 + 9  # ... and the offset-free NMPC per model error
+    mitigation = next(c for c in conds if c.name == "R_aux,cl -20 % + offset-free")
+    assert mitigation.affects == ("nmpc",) and mitigation.nmpc == {"offset_free": 1.0}
     base = CircuitParams()
     plus = next(c for c in conds if c.name == "Nu_rad +20 %")
     assert plus.params == {"controller_circuit.a1_rad": pytest.approx(base.a1_rad * 1.2),
@@ -29,6 +31,8 @@ def test_conditions_cover_the_issue_and_only_affected_controllers_run():
     assert by_cond["R_aux,cl -20 %"] == {"nmpc", "pi-tuned"}  # the model's users
     assert by_cond["EKF (T_cl1, T_cl2 sensors)"] == {"nmpc", "pi", "pi-tuned", "rb"}
     assert all(sc.estimator == "ekf" for sc in runs if sc.label.startswith("EKF"))
+    off = next(sc for sc in runs if sc.label == "R_aux,cl -20 % + offset-free")
+    assert off.nmpc_overrides() == {"offset_free": True}
     assert len({sc.scenario_id for sc in runs}) == len(runs)  # every run distinct
 
 
@@ -43,6 +47,7 @@ def test_saving_uses_the_baseline_under_the_same_condition_where_it_ran():
         _row("c", "nominal", "pi-tuned", 8.0), _row("c", "nominal", "rb", 12.0),
         _row("c", "hold", "nmpc", 7.0),
         _row("c", "R +20 %", "nmpc", 5.0), _row("c", "R +20 %", "pi-tuned", 4.0, above=300.0),
+        _row("c", "R +20 % + offset-free", "nmpc", 4.5),
     ])
     f = robustness_frame(df).set_index("condition")
     assert f.loc["nominal", "saving_pct_pi"] == pytest.approx(40.0)
@@ -50,6 +55,9 @@ def test_saving_uses_the_baseline_under_the_same_condition_where_it_ran():
     assert f.loc["R +20 %", "saving_pct_pi-tuned"] == pytest.approx(100 * (1 - 5 / 4))  # its own
     assert f.loc["R +20 %", "above_ref_s_pi-tuned"] == 300.0
     assert f.loc["R +20 %", "saving_pct_rb"] == pytest.approx(100 * (1 - 5 / 12))
+    # the mitigation row compares with the baselines under its model error
+    assert f.loc["R +20 % + offset-free", "saving_pct_pi-tuned"] == pytest.approx(
+        100 * (1 - 4.5 / 4))
     md = robustness_markdown(df)
     assert "| hold | 7.000 | 30.0 | 12.5 | 41.7 |" in md
 

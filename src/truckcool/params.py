@@ -219,6 +219,13 @@ class CircuitParams(ParamsBase):
                                    "Coolant density slope: rho_cl = slope T + intercept.")
     rho_cl_intercept_kg_m3: float = quantity(1072.6, "kg/m3", "paper Table A3",
                                              "Coolant density at 0 degC.", gt=0)
+    # Disturbance model of the offset-free NMPC (not physics: 0 for every plant)
+    q_bias_cl1_w: float = quantity(
+        0.0, "W", "truckcool offset-free NMPC (not in the paper)",
+        "Additive heat into the coolant node cl1. 0 for the plant and by default: a disturbance "
+        "model that the offset-free NMPC (NMPCConfig.offset_free) estimates online from its "
+        "one-step prediction error, so that an error of its own model (a resistance, a "
+        "radiator correlation) does not bias its plan.", ge=-1e5, le=1e5)
 
 
 class ActuatorParams(ParamsBase):

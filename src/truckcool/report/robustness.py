@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 from truckcool.fileio import save_figure
 from truckcool.report.figures import CONTROLLER_STYLE
 from truckcool.report.tables import fmt, md_table
+from truckcool.studies.robustness import OFFSET_FREE
 
 BASELINES = ("pi", "pi-tuned", "rb")
 
@@ -38,6 +39,11 @@ def robustness_frame(df: pd.DataFrame) -> pd.DataFrame:
         nominal = {r["controller"]: r for r in sub[sub["label"] == "nominal"].to_dict("records")}
         for cond in dict.fromkeys(df[df["cycle"] == cycle]["label"]):
             here = {r["controller"]: r for r in sub[sub["label"] == cond].to_dict("records")}
+            if cond.endswith(OFFSET_FREE):  # a mitigation: the baselines of its model error
+                base_cond = cond.removesuffix(OFFSET_FREE)
+                base = {r["controller"]: r for r in
+                        sub[sub["label"] == base_cond].to_dict("records")}
+                here = {**{k: v for k, v in base.items() if k != "nmpc"}, **here}
             nmpc = here.get("nmpc")
             row = {"cycle": cycle, "condition": cond,
                    "energy_kwh_nmpc": nmpc["energy_kwh"] if nmpc else np.nan,
@@ -61,7 +67,9 @@ def robustness_markdown(df: pd.DataFrame) -> str:
     parts = ["# Robustness: the NMPC's saving under imperfect forecasts, models and sensors\n",
              "Saving = 1 - E_CS(NMPC) / E_CS(baseline), the baseline under the same condition "
              "where it can affect it, else its nominal run. T_cl1 max and the seconds above "
-             "48 degC show what each saving was bought with (NMPC / baseline).\n"]
+             "48 degC show what each saving was bought with (NMPC / baseline). Rows ending "
+             "in '+ offset-free' run the offset-free NMPC under that model error (the "
+             "mitigation), against the baselines under the same error.\n"]
     for cycle in dict.fromkeys(frame["cycle"]):
         sub = frame[frame["cycle"] == cycle]
         headers = ["condition", "E_CS NMPC (kWh)",

@@ -10,7 +10,11 @@ RB -- under one departure from the paper at a time:
 * **model**: the controller's circuit model is the one ``truckcool identify --synthetic``
   fits on noisy bench data, or one parameter off by +-20 %: R_M,oil, R_aux,cl, alpha_M,air
   and the radiator's Nusselt coefficients (a1_rad and a2_rad together);
-* **estimator**: the EKF on the coolant sensors instead of all five states measured.
+* **estimator**: the EKF on the coolant sensors instead of all five states measured;
+* **mitigation**: under each model error, the offset-free NMPC
+  (:mod:`truckcool.control.nmpc.controller`: an additive coolant heat estimated online from
+  the one-step T_cl1 prediction error), row ``"<model error> + offset-free"``, compared with
+  the baselines under the same model error.
 
 Only the controllers a condition can affect are run under it (a forecast only reaches the NMPC;
 a model error the NMPC and the model-tuned PI, whose tuning uses the model); the others are
@@ -43,6 +47,10 @@ MISMATCH_PARAMETERS: dict[str, tuple[str, ...]] = {
 IDENTIFY_SEED = 0
 
 
+OFFSET_FREE = " + offset-free"
+"""Suffix of the mitigation rows: the NMPC in offset-free mode under a model error."""
+
+
 @dataclass(frozen=True)
 class Condition:
     """One departure from the paper's MiL setting.
@@ -65,6 +73,7 @@ class Condition:
     params: dict[str, Any] = field(default_factory=dict)
     estimator: str = "none"
     affects: tuple[str, ...] = CONTROLLERS
+    nmpc: dict[str, float] = field(default_factory=dict)
 
 
 def conditions(identified: dict[str, float] | None = None,
@@ -89,7 +98,10 @@ def conditions(identified: dict[str, float] | None = None,
                 f"{label} {'+' if sign > 0 else '-'}20 %", "model",
                 {f"controller_circuit.{f}": float(getattr(base, f)) * scale for f in fields},
                 affects=model_users))
+    models = [c for c in out if c.group == "model"]
     out.append(Condition("EKF (T_cl1, T_cl2 sensors)", "estimator", estimator="ekf"))
+    out += [Condition(c.name + OFFSET_FREE, "mitigation", c.params, affects=("nmpc",),
+                      nmpc={"offset_free": 1.0}) for c in models]
     return out
 
 
@@ -107,7 +119,7 @@ def robustness_scenarios(cycles: Sequence[str] = PAPER_CYCLES,
                 if ctrl in cond.affects:
                     runs.append(Scenario.make(cycle, ambient_c, ctrl, duration_s=duration_s,
                                               params=cond.params, estimator=cond.estimator,
-                                              label=cond.name))
+                                              nmpc=cond.nmpc or None, label=cond.name))
     return runs
 
 

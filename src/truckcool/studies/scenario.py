@@ -37,7 +37,8 @@ ControllerName = str
 CONTROLLERS: tuple[ControllerName, ...] = CONTROLLER_KINDS
 
 
-NMPC_OVERRIDE_KEYS = ("ts_s", "prediction_horizon", "control_horizon", "k1", "k2")
+NMPC_OVERRIDE_KEYS = ("ts_s", "prediction_horizon", "control_horizon", "k1", "k2", "t_ref_c",
+                      "offset_free")
 """NMPC settings a study may vary (the ``nmpc`` overrides of ``simulation.run_case``)."""
 
 PARAM_SECTIONS: tuple[str, ...] = tuple(k for k in SECTIONS if k != "nmpc")
@@ -199,8 +200,8 @@ class Scenario:
         """Overrides in the types ``run_case`` expects (horizons as int), or ``None``."""
         if not self.nmpc:
             return None
-        ints = {"prediction_horizon", "control_horizon"}
-        return {k: int(v) if k in ints else v for k, v in self.nmpc}
+        ints, flags = {"prediction_horizon", "control_horizon"}, {"offset_free"}
+        return {k: int(v) if k in ints else bool(v) if k in flags else v for k, v in self.nmpc}
 
     @property
     def scenario_id(self) -> str:

@@ -16,6 +16,8 @@ Modelling choices where the paper is silent (SPEC 4):
   parameter's docs for why, and set it to 1 for the one-radiator reading of Eqs. 24-33): each
   sees the air flow of Eq. 33 and half the coolant flow; ``ua_rad_w_per_k`` and ``eps_rad``
   are those of one radiator, ``q_rad_w`` the total.
+* ``q_bias_cl1_w`` (0 W by default) adds heat to node cl1: not physics but the disturbance model
+  of the offset-free NMPC, which estimates it online; a plant always runs with 0.
 * inside the exchanger correlations the flows are floored smoothly,
   mdot_eff = sqrt(mdot^2 + FLOW_FLOOR_KG_S^2), so a motor at standstill or a fan that is off
   gives a heat flow near zero with finite values and derivatives (the textbook forms are 0/0).
@@ -122,7 +124,7 @@ def circuit_expressions(x, u, c) -> dict:
         (N_MOTORS * (q_loss_m - q_m_oil_one - q_m_air_one)) / (c.m_m_kg * c.c_p_m_j_per_kg_k),
         (N_MOTORS * q_m_oil_one - N_PHX * q_phx) / (c.m_oil_kg * c_oil),
         (q_loss_aux - q_aux_cl) / (c.m_aux_kg * c.c_aux_j_per_kg_k),
-        (N_PHX * q_phx - q_adv + q_aux_cl) / (c.m_cl1_kg * c_cl1),
+        (N_PHX * q_phx - q_adv + q_aux_cl + c.q_bias_cl1_w) / (c.m_cl1_kg * c_cl1),
         (q_adv - q_rad) / (c.m_cl2_kg * c_cl2),
     )
     flows = {

@@ -71,6 +71,17 @@ class NMPCConfig(ParamsBase):
     ipopt_tol: float = quantity(1e-8, "-", SOLVER, "IPOPT tolerance of the reference mode.",
                                 gt=0, lt=1)
     ipopt_max_iter: int = _setting(1000, "IPOPT iteration limit of the reference mode.", ge=1)
+    offset_free: bool = Field(
+        False, description="Offset-free NMPC (not in the paper): estimate an additive heat "
+        "into the coolant node (CircuitParams.q_bias_cl1_w) from each sample's one-step "
+        "T_cl1 prediction error and predict with it, so that the controller model's own "
+        "error does not bias the plan (see truckcool.control.nmpc.controller).",
+        json_schema_extra={"unit": "-", "source": SOLVER})
+    bias_gain: float = quantity(0.2, "-", SOLVER, "Offset-free: share of the heat implied by "
+                                "one sample's T_cl1 prediction error added to the estimate per "
+                                "sample (0.2: a 5-sample, 50 s time constant).", gt=0, le=1)
+    bias_limit_w: float = quantity(20000.0, "W", SOLVER, "Offset-free: largest magnitude of "
+                                   "the heat estimate.", gt=0)
 
     @model_validator(mode="before")
     @classmethod

@@ -16,6 +16,17 @@ move. Failures never end a run:
    rate limits the actuators are specified for.
 
 Every fallback is counted (:meth:`diagnostics`; by kind in :attr:`fallback_counts`).
+
+Offset-free mode (``NMPCConfig.offset_free``, not in the paper). The controller's model may be
+wrong (a resistance or a radiator correlation 20 % off): its plan is then biased, over- or
+under-cooling at every sample. With this option the controller keeps an estimate ``b`` of an
+additive heat into the coolant node (the disturbance model ``CircuitParams.q_bias_cl1_w``):
+after each sample it compares the measured T_cl1 with what it predicted for that instant,
+turns the difference into the heat that would explain it over one sample, ``m_cl1 c_cl
+(T_meas - T_pred) / T_s``, adds ``bias_gain`` of that to ``b`` (an integrator: the estimate
+stops moving when the predictions are right) and predicts with ``b`` from then on. The
+parameters are runtime inputs of the compiled problem, so this costs no compile, one
+prediction per sample.
 """
 
 from __future__ import annotations
@@ -25,12 +36,14 @@ from typing import Any
 
 import numpy as np
 
+from truckcool.buffered import BufferedFunction
 from truckcool.control.base import Command, Controller, Measurement
 from truckcool.control.nmpc.config import NMPCConfig
-from truckcool.control.nmpc.problem import NMPCProblem
+from truckcool.control.nmpc.problem import T_CL1, NMPCProblem
 from truckcool.control.nmpc.reference import ReferenceIPOPT
 from truckcool.control.nmpc.solvers import FastSQP, SolveError
-from truckcool.params import Params
+from truckcool.params import CircuitParams, Params
+from truckcool.thermal.circuit import N_X
 
 # Only what a failing solve raises: the solvers turn their numerical failures (QP, line
 # search, non-finite values, a compiled function's error status, IPOPT) into SolveError.
@@ -61,6 +74,12 @@ class NMPCController(Controller):
         self.solver = solver_cls(self.problem)
         self.sample_time_s = float(self.config.ts_s)
         self.preview_s = self.problem.preview_s
+        self._bias_index = CircuitParams.names().index("q_bias_cl1_w")
+        self._predict = None
+        if self.config.offset_free:
+            fn = self.problem.functions
+            self._predict = BufferedFunction(fn.predict, {3: self.problem.p_circuit,
+                                                          4: self.problem.q_settings})
         self.reset()
 
     def reset(self) -> None:
@@ -74,6 +93,31 @@ class NMPCController(Controller):
         self.unconverged_steps = 0  # iteration limit reached; the feasible best plan is applied
         self.fallback_counts = {"shifted_plan": 0, "safe_command": 0}
         self.last_error: str | None = None
+        self.bias_w = float(self.params.circuit.q_bias_cl1_w)
+        self.bias_history_w: list[float] = []
+        self._t_cl1_predicted: float | None = None
+        if self._predict is not None:  # offset-free: start again from the model's own bias
+            self._set_bias(self.bias_w)
+
+    def _set_bias(self, bias_w: float) -> None:
+        p = self.problem.p_circuit.copy()
+        p[self._bias_index] = bias_w
+        self.problem.p_circuit[:] = p
+        self.solver.set_circuit(p)
+        if self._predict is not None:
+            self._predict.set_input(3, p)
+
+    def _update_bias(self, x0: np.ndarray) -> None:
+        """Offset-free: move the coolant-heat estimate by the last one-step T_cl1 error."""
+        if self._t_cl1_predicted is None or not np.isfinite(x0[T_CL1]):
+            return
+        c = self.params.circuit
+        heat_cap_j_per_k = c.m_cl1_kg * (c.c_cl_slope * x0[T_CL1] + c.c_cl_intercept_j_per_kg_k)
+        error_k = float(x0[T_CL1]) - self._t_cl1_predicted
+        step_w = self.config.bias_gain * heat_cap_j_per_k * error_k / self.config.ts_s
+        lim = self.config.bias_limit_w
+        self.bias_w = float(np.clip(self.bias_w + step_w, -lim, lim))
+        self._set_bias(self.bias_w)
 
     def step(self, meas: Measurement) -> Command:
         """Solve the OCP at this sample and return its first move (rpm)."""
@@ -86,8 +130,10 @@ class NMPCController(Controller):
         guess = None if self._plan is None else _warm_start(self._plan)
         guess = guess if guess is not None else pr.to_w(np.tile(np.clip(last, pr.lb_rpm,
                                                                              pr.ub_rpm), (pr.c, 1)))
+        x0 = np.asarray(meas.x, float)
+        if self._predict is not None:
+            self._update_bias(x0)
         try:
-            x0 = np.asarray(meas.x, float)
             d = pr.disturbance_grid(meas.preview)
             if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(d))):
                 raise SolveError("non-finite measurement or preview")
@@ -103,6 +149,12 @@ class NMPCController(Controller):
             self.last_error = f"{type(err).__name__}: {err}"
             w = self._fallback(last, lbw, ubw)
         self._plan = w
+        if self._predict is not None:
+            self.bias_history_w.append(self.bias_w)
+            self._t_cl1_predicted = None
+            if np.all(np.isfinite(x0)) and np.all(np.isfinite(meas.preview)):
+                xs = self._predict(w, x0, pr.disturbance_grid(meas.preview))[0]
+                self._t_cl1_predicted = float(xs[N_X + T_CL1])  # column 1, column-major
         n_fan, n_pump = pr.to_rpm(w)[0]
         self._solve_s.append(time.perf_counter() - t0)
         self._cpu_s.append(time.thread_time() - c0)
@@ -147,6 +199,9 @@ class NMPCController(Controller):
             "nmpc_steps": int(ms.size),
             "nmpc_fallbacks": self.fallbacks,
             "rtf": stats["mean"] / 1e3 / self.sample_time_s,
+            **({"nmpc_bias_w_mean": float(np.mean(self.bias_history_w)),
+                "nmpc_bias_w_final": self.bias_w}
+               if self.config.offset_free and self.bias_history_w else {}),
         }
 
 

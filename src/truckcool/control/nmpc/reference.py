@@ -69,6 +69,11 @@ class ReferenceIPOPT:
         self._solver = ca.nlpsol("nmpc_reference", "ipopt", nlp, opts)
         self._fixed = np.concatenate([problem.p_circuit, problem.q_settings])
 
+    def set_circuit(self, p_circuit: np.ndarray) -> None:
+        """Predict with another circuit parameter vector from the next solve on (no compile)."""
+        n = len(p_circuit)
+        self._fixed = np.concatenate([np.asarray(p_circuit, float), self._fixed[n:]])
+
     def reset(self) -> None:
         """Nothing to forget: every solve starts from the guess it is given."""
 

@@ -82,6 +82,11 @@ class FastSQP:
         """Zero the Hessian-evaluation counter (the solver keeps no other state)."""
         self.hessian_evaluations = 0
 
+    def set_circuit(self, p_circuit: np.ndarray) -> None:
+        """Predict with another circuit parameter vector from the next solve on (no compile)."""
+        for fun in (self._sqp, self._grad, self._cost):
+            fun.set_input(3, p_circuit)
+
     def solve(self, w_guess, x0, d, lbw, ubw) -> SolveResult:
         """Iterate from the feasible point nearest ``w_guess`` until the step is below tol."""
         pr = self.problem
