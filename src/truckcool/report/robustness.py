@@ -109,12 +109,17 @@ def robustness_figure(df: pd.DataFrame, path: Path) -> Path | None:
         ax_s.set_yticks(y, sub["condition"], fontsize=8)
         ax_s.invert_yaxis()
         ax_s.axvline(0.0, color="k", lw=0.8)
-        ax_s.set_title(f"{cycle}: NMPC energy saving", fontsize=9)
-        ax_t.set_title(f"{cycle}: time with T_cl1 above 48 °C", fontsize=9)
+        ax_s.set_title(f"{cycle}: NMPC energy saving", fontsize=9, pad=18 if ax_s is axes[0][0]
+                       else 6)
+        ax_t.set_title(f"{cycle}: time with T_cl1 above 48 °C", fontsize=9,
+                       pad=18 if ax_t is axes[0][1] else 6)
         ax_s.set_xlabel("saving (%)")
         ax_t.set_xlabel("time above 48 °C (min)")
         for ax in (ax_s, ax_t):
             ax.grid(axis="x", alpha=0.3)
-    axes[0][0].legend(fontsize=7, loc="lower right")
-    axes[0][1].legend(fontsize=7, loc="lower right")
+    # legends above the first row, clear of the bars
+    axes[0][0].legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.04), ncol=3,
+                      frameon=False)
+    axes[0][1].legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.04), ncol=2,
+                      frameon=False)
     return save_figure(fig, path, dpi=110)
