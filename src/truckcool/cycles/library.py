@@ -15,6 +15,7 @@ from pathlib import Path
 from truckcool.cycles.model import Cycle
 from truckcool.cycles.readers import check_plausible, read_cycle_file
 from truckcool.errors import InputError
+from truckcool.tabular import Dialect
 
 CYCLES_DIR_ENV = "TRUCKCOOL_CYCLES_DIR"
 
@@ -44,7 +45,8 @@ def resolve_cycles_dir(cycles_dir: str | Path | None = None) -> Path:
 
 
 def load_cycle(name_or_path: str, cycles_dir: str | Path | None = None, *,
-               allow_implausible: bool = False) -> Cycle:
+               allow_implausible: bool = False, dialect: Dialect | None = None,
+               mapping: dict[str, str] | None = None) -> Cycle:
     """A cycle by registered name (see :data:`CYCLE_NAMES`) or file path.
 
     Parameters
@@ -57,6 +59,10 @@ def load_cycle(name_or_path: str, cycles_dir: str | Path | None = None, *,
     allow_implausible : bool
         Let the plausibility warnings pass (speeds that look like m/s, CLI ``--force``); see
         :func:`truckcool.cycles.readers.check_plausible`.
+    dialect : truckcool.tabular.Dialect, optional
+        Separator, decimal mark, encoding of a cycle file (else detected).
+    mapping : dict, optional
+        Column names of a cycle file read as cycle columns (``{"Speed": "v_kmh"}``).
 
     Raises
     ------
@@ -76,9 +82,11 @@ def load_cycle(name_or_path: str, cycles_dir: str | Path | None = None, *,
         if not path.is_file():
             raise InputError(f"cycle file {VECTO_FILES[key.lower()]} not found in {folder}: "
                              f"pass --cycles-dir DIR or set {CYCLES_DIR_ENV}")
-        return read_cycle_file(path, name=key.lower(), allow_implausible=allow_implausible)
+        return read_cycle_file(path, name=key.lower(), allow_implausible=allow_implausible,
+                               dialect=dialect, mapping=mapping)
     path = Path(key).expanduser()
     if path.is_file():
-        return read_cycle_file(path, allow_implausible=allow_implausible)
+        return read_cycle_file(path, allow_implausible=allow_implausible, dialect=dialect,
+                               mapping=mapping)
     raise InputError(f"unknown cycle '{key}': not a file; named cycles are "
                      f"{', '.join(CYCLE_NAMES)}")

@@ -27,6 +27,9 @@ class Cycle:
         How the cycle is specified.
     source : str
         File path or generator description.
+    t_amb_c : numpy.ndarray or None
+        Ambient temperature per row, degC, if the file has it (interpolated over the rows'
+        distance or time, see :meth:`ambient_profile`).
     """
 
     name: str
@@ -39,11 +42,26 @@ class Cycle:
     source: str = ""
     notes: dict = field(default_factory=dict)
     lines: np.ndarray | None = None  # file line of each row (for error messages), if read
+    t_amb_c: np.ndarray | None = None
+    """Ambient temperature of each row, degC (a ``t_amb_c`` column), None: not given."""
 
     def where(self, row: int) -> dict:
         """``path``/``line`` keywords of :class:`~truckcool.errors.InputError` for a row."""
         line = int(self.lines[row]) if self.lines is not None else None
         return {"path": self.source or self.name, "line": line}
+
+    def ambient_profile(self):
+        """The cycle's own ambient over distance or time (a
+        :class:`~truckcool.cycles.weather.AmbientProfile`), None without a ``t_amb_c`` column."""
+        if self.t_amb_c is None:
+            return None
+        from truckcool.cycles.weather import AmbientProfile
+
+        if self.kind == "distance":
+            return AmbientProfile("s", self.s_m, self.t_amb_c, self.source or self.name)
+        # the drive starts its 1 Hz clock at the cycle's first whole second
+        return AmbientProfile("t", self.t_s - np.floor(self.t_s[0]), self.t_amb_c,
+                              self.source or self.name)
 
     @property
     def distance_m(self) -> float:

@@ -3,10 +3,14 @@
 VECTO: a header of ``<name>`` fields, e.g. ``<s>,<v>,<grad>,<stop>`` (distance based: m, km/h,
 %, s) or ``<t>,<v>,<grad>`` (time based: s, km/h, %); extra VECTO columns are ignored.
 Plain CSV: named columns carrying their unit, ``s_m, v_kmh, grade_pct[, stop_s]`` or
-``t_s, v_kmh, grade_pct`` (aliases: ``distance_m``, ``time_s``, ``speed_kmh``, ``v_m_s``).
+``t_s, v_kmh, grade_pct``, any unit suffix of :mod:`truckcool.tabular` (``v_m_s``, ``s_km``,
+``t_min``; aliases ``distance_m``, ``time_s``, ``speed_kmh``), or ``time``/``timestamp`` of
+ISO 8601 date-times; optional ``t_amb_c`` (ambient temperature per row, degC, -40..60) drives
+the ambient over the run. Separator, decimal mark and encoding are detected (German Excel:
+``;``, ``1,5``, cp1252) or given (:class:`~truckcool.tabular.Dialect`).
 
 Validation (one-line :class:`~truckcool.errors.InputError` naming file and line): missing
-column, text in a number field, NaN, decreasing distance or time, negative distance, time,
+columns (all named at once), text in a number field, NaN, decreasing distance or time, negative distance, time,
 speed or stop time, grade beyond +-30 %, a speed above :data:`V_MAX_KMH`, a cycle longer than
 :data:`CYCLE_MAX_DISTANCE_M` / :data:`CYCLE_MAX_DURATION_S`, empty file. Plausibility
 warnings (:func:`check_plausible`), refused unless ``allow_implausible=True`` (CLI
@@ -20,8 +24,10 @@ from pathlib import Path
 import numpy as np
 
 from truckcool.cycles.model import Cycle
-from truckcool.cycles.table import Table, first_bad, has_column, pick_column, read_table
+from truckcool.cycles.table import Table, first_bad, read_table
 from truckcool.errors import InputError
+from truckcool.params import AMBIENT_RANGE_C
+from truckcool.tabular import Dialect, missing_message, to_canonical, units_of
 
 GRADE_LIMIT_PCT = 30.0
 """Steepest grade accepted, %: beyond any road a 40 t truck drives (VECTO's own data stay
@@ -53,28 +59,66 @@ CYCLE_MAX_DURATION_S = 7 * 86400.0
 stop times), so that a typo (an extra digit) cannot ask the 1 Hz driver model for billions of
 samples; the longest cycle of the paper is 550 km (selv-like)."""
 
-S_COLS = ("<s>", "s_m", "distance_m")
-T_COLS = ("<t>", "t_s", "time_s")
-V_COLS = ("<v>", "v_kmh", "speed_kmh")
-V_MS_COLS = ("v_m_s", "speed_m_s")
-GRADE_COLS = ("<grad>", "grade_pct", "<gradient>")
-STOP_COLS = ("<stop>", "stop_s")
+COLUMNS: dict[str, tuple[str, tuple[str, ...], tuple[str, ...]]] = {
+    # key: (quantity of truckcool.tabular, VECTO names, name prefixes before the unit suffix)
+    "distance": ("s", ("<s>",), ("s", "distance")),
+    "time": ("t", ("<t>",), ("t", "time")),
+    "speed": ("v", ("<v>",), ("v", "speed")),
+    "grade": ("grade", ("<grad>", "<gradient>"), ("grade",)),
+    "stop": ("stop", ("<stop>",), ("stop",)),
+    "ambient": ("t_amb", (), ("t_amb",)),
+}
+"""The columns a cycle file may have: VECTO's names (in their VECTO units: m, s, km/h, %) or a
+prefix with any unit suffix of the quantity (:mod:`truckcool.tabular`: ``v_kmh``, ``v_m_s``,
+``s_km``, ``t_min``, ``t_amb_k``...)."""
+
+
+def aliases(key: str) -> tuple[str, ...]:
+    """Every column name that gives ``key`` (a key of :data:`COLUMNS`)."""
+    quantity, vecto, prefixes = COLUMNS[key]
+    return vecto + tuple(f"{p}_{u}" for p in prefixes for u in units_of(quantity))
+
+
+def _find(table: Table, key: str) -> str | None:
+    """The column giving ``key``, None if none; two are refused (which one is meant?)."""
+    wanted = {a.lower() for a in aliases(key)}
+    found = [h for h in table.header if h.lower() in wanted]  # in header order
+    if len(found) > 1:
+        raise InputError(f"columns '{found[0]}' and '{found[1]}' both give {key}; keep one",
+                         path=table.path, line=table.header_line)
+    return found[0] if found else None
+
+
+def column(table: Table, key: str) -> np.ndarray | None:
+    """Column ``key`` (see :data:`COLUMNS`) in its canonical unit, None if the file has none."""
+    name = _find(table, key)
+    if name is None:
+        return None
+    quantity, vecto, prefixes = COLUMNS[key]
+    values = table.columns[name]
+    if name.lower() in vecto:
+        return values
+    unit = next(u for p in prefixes for u in units_of(quantity)
+                if name.lower() == f"{p}_{u}")
+    return to_canonical(values, quantity, unit)
+
+
+def _check_columns(table: Table) -> None:
+    """Every missing column named in one message."""
+    missing = [f"{key} (expected one of: {', '.join(aliases(key))})"
+               for key in ("speed", "grade") if _find(table, key) is None]
+    if _find(table, "distance") is None and _find(table, "time") is None:
+        missing.append(f"distance or time (expected one of: "
+                       f"{', '.join(aliases('distance') + aliases('time'))})")
+    if missing:
+        raise InputError(missing_message(missing, table.header) + table.hint, path=table.path,
+                         line=table.header_line)
 
 
 def _check(table: Table, mask: np.ndarray, message: str) -> None:
     row = first_bad(mask)
     if row is not None:
         raise InputError(message, path=table.path, line=table.line_of(row))
-
-
-def _speed(table: Table) -> np.ndarray:
-    if has_column(table, V_COLS) and has_column(table, V_MS_COLS):
-        pick_column(table, V_COLS + V_MS_COLS, "speed")  # refuses the ambiguous pair
-    if has_column(table, V_COLS):
-        return pick_column(table, V_COLS, "speed")
-    if has_column(table, V_MS_COLS):
-        return pick_column(table, V_MS_COLS, "speed") * 3.6
-    return pick_column(table, V_COLS + V_MS_COLS, "speed")
 
 
 def _implausible(message: str, allow_implausible: bool, **where) -> None:
@@ -115,7 +159,7 @@ def check_plausible(cycle: Cycle, *, allow_implausible: bool = False) -> None:
 def _check_speed_vs_distance(table: Table, s: np.ndarray, v_kmh: np.ndarray,
                              allow_implausible: bool) -> None:
     """Both a distance and a time column: the speeds must cover the distance in that time."""
-    t = pick_column(table, T_COLS, "time")
+    t = column(table, "time")
     ds_m = float(s[-1] - s[0])
     ds_speed_m = float(np.sum(np.diff(t) * 0.5 * (v_kmh[1:] + v_kmh[:-1]))) / 3.6
     if ds_m <= 0 or ds_speed_m <= 0:
@@ -135,21 +179,24 @@ def cycle_from_table(table: Table, name: str | None = None, *,
     ``allow_implausible`` lets the plausibility warnings pass (:func:`check_plausible`).
     """
     name = name or table.path.stem
-    v = _speed(table)
-    grade = pick_column(table, GRADE_COLS, "grade") if has_column(table, GRADE_COLS) else None
-    if grade is None:
-        raise InputError(f"missing column grade (expected one of: {', '.join(GRADE_COLS)}; "
-                         f"found: {', '.join(table.header)})", path=table.path,
-                         line=table.header_line)
+    _check_columns(table)
+    v = column(table, "speed")
+    grade = column(table, "grade")
+    t_amb = column(table, "ambient")
+    if t_amb is not None:
+        lo, hi = AMBIENT_RANGE_C
+        _check(table, (t_amb < lo) | (t_amb > hi),
+               f"ambient temperature outside the model's {lo:g}..{hi:g} degC (check the unit: "
+               f"t_amb_c in degC, t_amb_k in K)")
     _check(table, v < 0, "negative speed")
     _check(table, np.abs(grade) > GRADE_LIMIT_PCT,
            f"grade beyond +-{GRADE_LIMIT_PCT:g} % (check the unit: percent expected)")
-    if has_column(table, S_COLS):
-        s = pick_column(table, S_COLS, "distance")
+    s = column(table, "distance")
+    if s is not None:
         _check(table, np.concatenate([[False], np.diff(s) < 0]), "decreasing distance")
         _check(table, s < 0, "negative distance")
-        stop = pick_column(table, STOP_COLS, "stop") if has_column(table, STOP_COLS) \
-            else np.zeros_like(s)
+        stop = column(table, "stop")
+        stop = np.zeros_like(s) if stop is None else stop
         _check(table, stop < 0, "negative stop time")
         if len(s) < 2:
             raise InputError("a distance-based cycle needs at least two rows", path=table.path)
@@ -158,13 +205,13 @@ def cycle_from_table(table: Table, name: str | None = None, *,
         _check(table, np.cumsum(stop) > CYCLE_MAX_DURATION_S,
                f"stop times add up to more than {CYCLE_MAX_DURATION_S:g} s (stop time in s "
                f"expected)")
-        if has_column(table, T_COLS):
+        if _find(table, "time") is not None:
             _check_speed_vs_distance(table, s, v, allow_implausible)
         cycle = Cycle(name=name, kind="distance", s_m=s.copy(), v_kmh=v.copy(),
                       grade_pct=grade.copy(), stop_s=stop.copy(), source=str(table.path),
-                      lines=table.lines.copy())
-    elif has_column(table, T_COLS):
-        t = pick_column(table, T_COLS, "time")
+                      lines=table.lines.copy(), t_amb_c=t_amb)
+    else:
+        t = column(table, "time")
         _check(table, np.concatenate([[False], np.diff(t) <= 0]),
                "time not increasing (decreasing or repeated time)")
         _check(table, t < 0, "negative time")
@@ -178,20 +225,32 @@ def cycle_from_table(table: Table, name: str | None = None, *,
         s = np.concatenate([[0.0], np.cumsum(np.diff(t) * 0.5 * (v[1:] + v[:-1]) / 3.6)])
         cycle = Cycle(name=name, kind="time", s_m=s, v_kmh=v.copy(), grade_pct=grade.copy(),
                       stop_s=np.zeros_like(t), t_s=t.copy(), source=str(table.path),
-                      lines=table.lines.copy())
-    else:
-        raise InputError(f"missing column distance or time (expected one of: "
-                         f"{', '.join(S_COLS + T_COLS)}; found: {', '.join(table.header)})",
-                         path=table.path, line=table.header_line)
+                      lines=table.lines.copy(), t_amb_c=t_amb)
     check_plausible(cycle, allow_implausible=allow_implausible)
     return cycle
 
 
 def read_cycle_file(path: str | Path, name: str | None = None, *,
-                    allow_implausible: bool = False) -> Cycle:
+                    allow_implausible: bool = False, dialect: Dialect | None = None,
+                    mapping: dict[str, str] | None = None) -> Cycle:
     """Read a ``.vdri`` or ``.csv`` cycle file (format recognised from the header).
 
     ``allow_implausible`` lets the plausibility warnings pass (:func:`check_plausible`);
-    every other problem is a one-line :class:`~truckcool.errors.InputError`.
+    ``dialect`` sets separator, decimal mark or encoding (else detected); ``mapping`` reads
+    other column names (``{"Geschwindigkeit": "v_kmh"}``, CLI ``--map``). Every other problem
+    is a one-line :class:`~truckcool.errors.InputError`.
     """
-    return cycle_from_table(read_table(path), name=name, allow_implausible=allow_implausible)
+    if mapping:
+        check_mapping(mapping, "--map")
+    return cycle_from_table(read_table(path, dialect, mapping), name=name,
+                            allow_implausible=allow_implausible)
+
+
+def check_mapping(mapping: dict[str, str], source: str) -> None:
+    """Refuse a ``--map`` target that is not a cycle column (see :data:`COLUMNS`)."""
+    valid = {a.lower() for key in COLUMNS for a in aliases(key)}
+    for src, dst in mapping.items():
+        if dst.lower() not in valid:
+            raise InputError(f"mapping '{src}={dst}': '{dst}' is not a cycle column; use "
+                             f"s_m, t_s, v_kmh, v_m_s, grade_pct, stop_s or t_amb_c (any unit "
+                             f"suffix of truckcool.tabular)", path=source)

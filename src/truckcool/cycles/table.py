@@ -1,9 +1,10 @@
-"""Strict reading of small numeric text tables (cycle files, map files).
+"""Strict reading of small numeric text tables (cycle files, weather files, map files).
 
-Every problem is a one-line :class:`~truckcool.errors.InputError` naming the file, the line and
+Decoding, the CSV dialect (separator, decimal mark) and ISO timestamps are those of
+:mod:`truckcool.tabular`. Every problem is a one-line :class:`~truckcool.errors.InputError` naming the file, the line and
 what is wrong: an unreadable file, an empty file, a missing or repeated column, text in a number
 field, NaN or infinity.
-Tolerates a UTF-8 byte-order mark, spaces around fields, blank lines, ``#`` comment lines and a
+Tolerates a byte-order mark, spaces around fields, blank lines, ``#`` comment lines and a
 unit line whose first field starts with ``c`` (VECTO style, e.g. ``c [m],[km/h],[%],[s]``) or
 with ``[``.
 """
@@ -19,6 +20,17 @@ import numpy as np
 import pandas as pd
 
 from truckcool.errors import InputError
+from truckcool.tabular import (
+    Dialect,
+    apply_mapping,
+    dialect_hint,
+    is_time_column,
+    iso_error,
+    iso_seconds,
+    read_text,
+    sniff_dialect,
+    split_fields,
+)
 
 
 @dataclass(frozen=True)
@@ -30,6 +42,7 @@ class Table:
     columns: dict[str, np.ndarray]
     lines: np.ndarray  # 1-based file line number of each row
     header_line: int = 1
+    hint: str = ""  # the dialect the file seems to have, if not the one read (for errors)
 
     def __len__(self) -> int:
         return len(self.lines)
@@ -44,27 +57,32 @@ def _is_skippable(first_field: str) -> bool:
     return f.startswith("#") or f.startswith("[") or (f.startswith("c") and not f.startswith("c_"))
 
 
-def read_table(path: str | Path) -> Table:
-    """Read a comma-separated numeric table with a header line.
+def read_table(path: str | Path, dialect: Dialect | None = None,
+               mapping: dict[str, str] | None = None) -> Table:
+    """Read a numeric table with a header line (dialect detected, see :mod:`truckcool.tabular`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    dialect : truckcool.tabular.Dialect, optional
+        Separator, decimal mark, encoding; what is not given is detected.
+    mapping : dict, optional
+        Source column name -> name to read it as (``{"Speed": "v_kmh"}``).
+
+    A ``time``/``timestamp`` column of ISO 8601 date-times is read as ``t_s`` (seconds from the
+    first row).
 
     Raises
     ------
     InputError
         If the file is missing, empty, has no data row, a row of the wrong width, or a field
-        that is not a finite number.
+        that is not a finite number (with the dialect the file seems to have, if another).
     """
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8-sig")
-    except FileNotFoundError:
-        raise InputError("file not found", path=path) from None
-    except IsADirectoryError:
-        raise InputError("is a folder, not a file", path=path) from None
-    except OSError as err:  # permissions, a device, ...
-        raise InputError(f"cannot read the file ({err.strerror or type(err).__name__})",
-                         path=path) from None
-    except UnicodeDecodeError as err:
-        raise InputError(f"not a UTF-8 text file ({err.reason})", path=path) from None
+    text, encoding = read_text(path, dialect.encoding if dialect else None)
+    used = sniff_dialect(text, dialect, encoding)
+    hint = dialect_hint(text, used)
     all_lines = text.splitlines()
     header: tuple[str, ...] | None = None
     header_line = 1
@@ -72,10 +90,11 @@ def read_table(path: str | Path) -> Table:
         stripped = raw.strip()
         if not stripped or stripped.startswith("#"):
             continue
-        header = tuple(f.strip() for f in raw.split(","))
+        header = tuple(f.strip() for f in raw.split(used.sep))
         header_line = lineno
         if any(not h for h in header):
-            raise InputError("empty column name in the header", path=path, line=lineno)
+            raise InputError(f"empty column name in the header{hint}", path=path, line=lineno)
+        header = tuple(apply_mapping(header, mapping, path))
         seen: dict[str, str] = {}
         for h in header:
             if h.lower() in seen:
@@ -88,44 +107,62 @@ def read_table(path: str | Path) -> Table:
     numeric_start = frozenset("0123456789-+.")
     body = [(i, raw) for i, raw in enumerate(all_lines[header_line:], start=header_line + 1)
             if raw[:1] in numeric_start
-            or (raw.strip() and not _is_skippable(raw.split(",", 1)[0]))]
+            or (raw.strip() and not _is_skippable(raw.split(used.sep, 1)[0]))]
     if not body:
         raise InputError("no data rows after the header", path=path)
     lines = np.fromiter((i for i, _ in body), dtype=int, count=len(body))
-    try:
-        # fast path (C parser); any problem is located by the strict per-line pass below
-        data = pd.read_csv(io.StringIO("\n".join(raw for _, raw in body)), header=None,
-                           dtype=float, skipinitialspace=True).to_numpy()
-        ok = data.shape[1] == len(header) and bool(np.isfinite(data).all())
-    except (ValueError, pd.errors.ParserError):
-        ok = False
-    if not ok:
-        data = _strict_rows(path, header, body)
+    times = [j for j, h in enumerate(header) if is_time_column(h)]
+    if times and not any(h.lower() == "t_s" for h in header):
+        data = _strict_rows(path, header, body, used, hint, iso_column=times[0])
+        header = tuple("t_s" if j == times[0] else h for j, h in enumerate(header))
+    else:
+        data = None
+        if used.sep == "," and used.decimal == ".":
+            try:
+                # fast path (C parser); any problem is located by the strict per-line pass
+                data = pd.read_csv(io.StringIO("\n".join(raw for _, raw in body)), header=None,
+                                   dtype=float, skipinitialspace=True).to_numpy()
+                if data.shape[1] != len(header) or not bool(np.isfinite(data).all()):
+                    data = None
+            except (ValueError, pd.errors.ParserError):
+                data = None
+        if data is None:
+            data = _strict_rows(path, header, body, used, hint)
     return Table(path=path, header=header,
                  columns={h: data[:, j].copy() for j, h in enumerate(header)},
-                 lines=lines, header_line=header_line)
+                 lines=lines, header_line=header_line, hint=hint)
 
 
-def _strict_rows(path: Path, header: tuple[str, ...], body: list[tuple[int, str]]) -> np.ndarray:
+def _strict_rows(path: Path, header: tuple[str, ...], body: list[tuple[int, str]],
+                 dialect: Dialect, hint: str, iso_column: int | None = None) -> np.ndarray:
     rows = []
+    stamps = []
     for lineno, raw in body:
-        fields = [f.strip() for f in raw.split(",")]
+        fields = split_fields(raw, dialect)
         if len(fields) != len(header):
-            raise InputError(f"{len(fields)} fields, the header has {len(header)}",
+            raise InputError(f"{len(fields)} fields, the header has {len(header)}{hint}",
                              path=path, line=lineno)
         values = []
-        for name, field in zip(header, fields, strict=True):
+        for j, (name, field) in enumerate(zip(header, fields, strict=True)):
+            if j == iso_column:
+                stamps.append(raw.split(dialect.sep)[j])
+                values.append(0.0)
+                continue
             try:
                 value = float(field)
             except ValueError:
-                raise InputError(f"column '{name}': '{field}' is not a number",
+                raise InputError(f"column '{name}': '{field}' is not a number{hint}",
                                  path=path, line=lineno) from None
             if not math.isfinite(value):
                 raise InputError(f"column '{name}': '{field}' is not a finite number",
                                  path=path, line=lineno)
             values.append(value)
         rows.append(values)
-    return np.asarray(rows, dtype=float)
+    data = np.asarray(rows, dtype=float)
+    if iso_column is not None:
+        data[:, iso_column] = iso_seconds(stamps, iso_error(path, header[iso_column],
+                                                            lambda r: body[r][0]))
+    return data
 
 
 def pick_column(table: Table, aliases: tuple[str, ...], what: str) -> np.ndarray:
@@ -142,7 +179,8 @@ def pick_column(table: Table, aliases: tuple[str, ...], what: str) -> np.ndarray
     if found:
         return table.columns[found[0]]
     raise InputError(f"missing column {what} (expected one of: {', '.join(aliases)}; found: "
-                     f"{', '.join(table.header)})", path=table.path, line=table.header_line)
+                     f"{', '.join(table.header)}){table.hint}", path=table.path,
+                     line=table.header_line)
 
 
 def has_column(table: Table, aliases: tuple[str, ...]) -> bool:

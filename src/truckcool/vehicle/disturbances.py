@@ -15,6 +15,8 @@ import pandas as pd
 
 from truckcool.actuators import oil_mass_flow_kg_s
 from truckcool.cycles import Cycle, load_cycle
+from truckcool.cycles.weather import AmbientProfile
+from truckcool.errors import InputError
 from truckcool.vehicle.driver import drive
 from truckcool.vehicle.ems import run_ems
 from truckcool.vehicle.longitudinal import gear_sequence, motor_operation, road_forces_n
@@ -52,17 +54,19 @@ class ComponentData:
                    load_torque_limits(torque_limits), load_fc_aux_heat(fc_aux_heat))
 
 
-def build_disturbances(cycle: str | Cycle, ambient_c: float, *, cycles_dir=None,
+def build_disturbances(cycle: str | Cycle, ambient_c: float | None, *, cycles_dir=None,
                        vehicle_params: VehicleParams | None = None,
-                       components: ComponentData | None = None) -> pd.DataFrame:
-    """The 1 Hz disturbances (and their causes) of a cycle at a constant ambient temperature.
+                       components: ComponentData | None = None,
+                       weather: AmbientProfile | None = None) -> pd.DataFrame:
+    """The 1 Hz disturbances (and their causes) of a cycle at an ambient temperature.
 
     Parameters
     ----------
     cycle : str or Cycle
         A cycle name (:data:`truckcool.cycles.CYCLE_NAMES`), a cycle file path, or a Cycle.
-    ambient_c : float
-        Constant ambient temperature, degC.
+    ambient_c : float or None
+        Constant ambient temperature, degC; ignored when the ambient varies (``weather`` or
+        the cycle's own ``t_amb_c`` column), then None is allowed.
     cycles_dir : path, optional
         Folder of the VECTO files (else ``$TRUCKCOOL_CYCLES_DIR``).
     vehicle_params : VehicleParams, optional
@@ -70,6 +74,10 @@ def build_disturbances(cycle: str | Cycle, ambient_c: float, *, cycles_dir=None,
         documented EMS surrogate).
     components : ComponentData, optional
         Loss maps, torque limits and fuel-cell auxiliary heat curve (default: shipped files).
+    weather : AmbientProfile, optional
+        Ambient over time or distance (:func:`truckcool.cycles.weather.read_weather`),
+        interpolated onto the samples; a cycle with its own ``t_amb_c`` column is refused with
+        it (which one would be meant?).
 
     Returns
     -------
@@ -78,23 +86,38 @@ def build_disturbances(cycle: str | Cycle, ambient_c: float, *, cycles_dir=None,
         ``q_loss_inv_w`` both inverters, ``q_loss_fc_aux_w`` both fuel cells, ``q_loss_aux_w``
         their sum, ``p_fc_w`` all fuel cells, ``mdot_oil_kg_s`` one motor's oil pump);
         ``attrs``: ``cycle``, ``distance_km``, ``ambient_c`` and ``energy_kwh`` (the energy
-        balance, see :func:`energy_balance_kwh`).
+        balance, see :func:`energy_balance_kwh`); ``ambient_c`` is the mean ambient and
+        ``ambient_source`` the file of a varying one.
     """
     vp = vehicle_params or VehicleParams()
     comp = components or ComponentData.load()
     cyc = cycle if isinstance(cycle, Cycle) else load_cycle(cycle, cycles_dir)
     trace = drive(cyc, vp, torque_limits=comp.torque_limits)
+    own = cyc.ambient_profile()
+    if own is not None and weather is not None:
+        raise InputError(f"the cycle has its own t_amb_c column and a weather file "
+                         f"{weather.source} is given: drop one", path=cyc.source or cyc.name)
+    profile = weather or own
+    if profile is not None:
+        t_amb = profile.at(trace.t_s, trace.s_m)
+    elif ambient_c is None:
+        raise InputError("no ambient temperature: give --ambient, a weather file or a cycle "
+                         "with a t_amb_c column", path=cyc.source or cyc.name)
+    else:
+        t_amb = np.full(len(trace), float(ambient_c))
     loads = drivetrain_loads(trace.v_m_s, trace.a_m_s2, trace.grade_pct, vp, comp)
     op, forces = loads.pop("operation"), loads.pop("forces")
     df = pd.DataFrame({
         "t_s": trace.t_s, "s_m": trace.s_m, "v_kmh": trace.v_kmh, "a_m_s2": trace.a_m_s2,
         "grade_pct": trace.grade_pct, **{k: loads[k] for k in COLUMNS if k in loads},
-        "t_amb_c": np.full(len(trace), float(ambient_c)),
+        "t_amb_c": t_amb,
     })[list(COLUMNS)]
     soc_end, p_mech = loads["soc_end"], loads["p_mech_w"]
     df.attrs["cycle"] = cyc.name
     df.attrs["distance_km"] = trace.distance_km
-    df.attrs["ambient_c"] = float(ambient_c)
+    df.attrs["ambient_c"] = float(np.mean(t_amb))
+    if profile is not None:
+        df.attrs["ambient_source"] = profile.source
     df.attrs["soc_end"] = soc_end
     df.attrs["energy_kwh"] = energy_balance_kwh(df, forces, op, p_mech, vp, soc_end)
     return df
