@@ -396,7 +396,8 @@ def numeric(frame: Frame, name: str, *, allow_missing: bool = False) -> np.ndarr
     With ``allow_missing``, blank cells, ``nan``, ``NA``, ``n/a`` and ``null`` are NaN;
     otherwise they are errors too (naming the line or row and the dialect hint).
     """
-    text = frame.data[name].astype(str).str.strip()
+    col = frame.data[name]
+    text = col.astype(object).where(col.notna(), "").astype(str).str.strip()
     missing = text.str.lower().isin(("", "nan", "na", "n/a", "null", "none"))
     nums = pd.to_numeric(text.where(~missing, "nan"), errors="coerce").to_numpy(float, copy=True)
     bad = np.isnan(nums) & ~missing.to_numpy() | np.isinf(nums)
@@ -469,3 +470,36 @@ def apply_mapping(header: Sequence[str], mapping: dict[str, str] | None, path) -
             raise InputError(f"mapped column '{src}' is not in the file; columns: "
                              f"{', '.join(map(str, header))}", path=path)
     return [mapping.get(h, h) for h in header]
+
+
+def canonical_frame(frame: Frame, quantities: Iterable[str]) -> pd.DataFrame:
+    """The numeric table of ``frame`` with every unit-suffixed column of ``quantities`` in its
+    canonical name and unit (``t_amb_k`` -> ``t_amb_c``, ``q_loss_aux_kw`` -> ``q_loss_aux_w``).
+
+    Other columns are kept, as numbers where every cell is one. Two columns giving one
+    quantity, an unknown unit and text in a unit-suffixed column are errors.
+    """
+    out = pd.DataFrame(index=frame.data.index)
+    given: dict[str, str] = {}
+    for col in map(str, frame.data.columns):
+        try:
+            parsed = parse_column_name(col, quantities)
+        except ValueError as err:
+            raise InputError(str(err), path=frame.path) from None
+        if parsed is None:
+            values = frame.data[col]
+            nums = pd.to_numeric(values, errors="coerce")
+            out[col] = nums if not nums.isna().any() or values.isna().all() else values
+            continue
+        name = canonical_name(parsed[0])
+        if name in given:
+            raise InputError(f"columns '{given[name]}' and '{col}' both give {parsed[0]}; "
+                             f"keep one", path=frame.path)
+        given[name] = col
+        values = to_canonical(numeric(frame, col), *parsed)
+        if not np.isfinite(values).all():
+            raise InputError(f"column '{col}': a value is out of range in "
+                             f"{canonical_name(parsed[0])}", path=frame.path)
+        out[name] = values
+    out.attrs.update(frame.data.attrs)
+    return out

@@ -34,6 +34,7 @@ from truckcool.control.base import DISTURBANCE_NAMES
 from truckcool.errors import InputError
 from truckcool.forecast.base import N_D, Forecast
 from truckcool.params import ParamsBase, quantity
+from truckcool.tabular import QUANTITIES, Dialect, canonical_frame, read_frame
 
 FORECAST_KINDS: tuple[str, ...] = ("perfect", "hold", "route", "noisy", "file")
 SOURCE = "truckcool forecast model (not in the paper)"
@@ -149,31 +150,30 @@ class FileForecast(Forecast):
     Parameters
     ----------
     path : path
-        CSV or Parquet file with ``t_s``, ``lead_s`` and the columns of ``DISTURBANCE_NAMES``.
+        CSV or Parquet file with ``t_s``, ``lead_s`` and the columns of ``DISTURBANCE_NAMES``
+        (any unit suffix of :mod:`truckcool.tabular`: ``lead_min``, ``t_amb_k``...).
+    dialect : truckcool.tabular.Dialect, optional
+        Separator, decimal mark, encoding of a CSV file (else detected).
     """
 
     name = "file"
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, dialect: Dialect | None = None):
         self.path = Path(path)
-        try:
-            df = (pd.read_parquet(self.path) if self.path.suffix.lower() == ".parquet"
-                  else pd.read_csv(self.path))
-        except FileNotFoundError:
-            raise InputError("forecast file not found", path=self.path) from None
-        except (OSError, ValueError, pd.errors.ParserError) as err:
-            raise InputError(f"cannot read the forecast file: {err}", path=self.path) from None
+        frame = read_frame(self.path, dialect)
+        df = canonical_frame(frame, QUANTITIES)
         need = ["t_s", "lead_s", *DISTURBANCE_NAMES]
         missing = [c for c in need if c not in df.columns]
         if missing:
             raise InputError(f"forecast file lacks column(s) {', '.join(missing)}; need "
-                             f"{', '.join(need)}", path=self.path)
+                             f"{', '.join(need)} (any unit suffix of truckcool.tabular)"
+                             f"{frame.hint}", path=self.path)
         values = df[need].apply(pd.to_numeric, errors="coerce").to_numpy(float)
         bad = ~np.isfinite(values).all(axis=1)
         if bad.any():
             row = int(np.argmax(bad))
-            raise InputError(f"row {row + 2} has a missing or non-numeric value", path=self.path,
-                             line=row + 2)
+            raise InputError(f"{frame.where(row)} has a missing or non-numeric value",
+                             path=self.path, line=frame.line(row))
         self._by_issue: dict[int, np.ndarray] = {}
         order = np.lexsort((values[:, 1], values[:, 0]))
         values = values[order]

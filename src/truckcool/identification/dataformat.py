@@ -7,28 +7,33 @@ names are ``<quantity>_<unit>``; the unit is part of the name and values are con
 reading. Leading CSV lines starting with ``#`` are comments (provenance); blank cells, ``nan``
 and ``NA`` are missing values.
 
-=================  ========  ===========================  ==================================
-quantity           required  units (first = canonical)    meaning
-=================  ========  ===========================  ==================================
-``t``              yes       ``s``, ``min``, ``h``        time since the start
-``t_cl1``          yes       ``c``, ``k``                 coolant temperature T_cl1 (measured)
-``t_m``            yes       ``c``, ``k``                 motor winding temperature T_M
-``t_oil``          yes       ``c``, ``k``                 motor oil temperature T_oil
-``t_aux``          no        ``c``, ``k``                 auxiliaries temperature (initial state)
-``t_cl2``          no        ``c``, ``k``                 radiator coolant temperature (initial)
-``q_loss_m``       yes [1]   ``w``, ``kw``                loss of ONE motor (both are equal)
-``q_loss_aux``     yes [2]   ``w``, ``kw``                total heat of the auxiliaries
-``m_m``            no        ``nm``                       torque of one motor (operating point)
-``q_loss_inv``     no        ``w``, ``kw``                loss of both inverters
-``q_loss_fc_aux``  no        ``w``, ``kw``                auxiliary heat of both fuel cells
-``p_fc``           no        ``w``, ``kw``                net power of all fuel-cell systems
-``v``              yes       ``kmh``, ``ms``              vehicle / roller speed
-``n_m``            one of    ``rpm``                      motor speed (gives the oil flow, Eq. 23)
-``mdot_oil``       the two   ``kg_s``                     oil flow of one motor's pump
-``t_amb``          yes       ``c``, ``k``                 ambient (test-cell) temperature
-``n_fan``          yes       ``rpm``                      radiator fan speed
-``n_pump``         yes       ``rpm``                      coolant pump speed
-=================  ========  ===========================  ==================================
+=================  ========  ================  ==========================================
+quantity           required  dimension         meaning
+=================  ========  ================  ==========================================
+``t``              yes       time              time since the start (or ``time`` ISO)
+``t_cl1``          yes       temperature       coolant temperature T_cl1 (measured)
+``t_m``            yes       temperature       motor winding temperature T_M
+``t_oil``          yes       temperature       motor oil temperature T_oil
+``t_aux``          no        temperature       auxiliaries temperature (initial state)
+``t_cl2``          no        temperature       radiator coolant temperature (initial)
+``q_loss_m``       yes [1]   power             loss of ONE motor (both are equal)
+``q_loss_aux``     yes [2]   power             total heat of the auxiliaries
+``m_m``            no        torque            torque of one motor (operating point)
+``q_loss_inv``     no        power             loss of both inverters
+``q_loss_fc_aux``  no        power             auxiliary heat of both fuel cells
+``p_fc``           no        power             net power of all fuel-cell systems
+``v``              yes       speed             vehicle / roller speed
+``n_m``            one of    rotational speed  motor speed (gives the oil flow, Eq. 23)
+``mdot_oil``       the two   mass flow         oil flow of one motor's pump
+``t_amb``          yes       temperature       ambient (test-cell) temperature
+``n_fan``          yes       rotational speed  radiator fan speed
+``n_pump``         yes       rotational speed  coolant pump speed
+=================  ========  ================  ==========================================
+
+The unit suffixes of each dimension and their conversions are those of every truckcool file,
+listed once in :mod:`truckcool.tabular` (``t_cl1_k``, ``q_loss_m_kw``, ``v_m_s``, ``t_min``...);
+so are the CSV dialects (``;`` separators, decimal commas, cp1252, detected or given with
+``--sep``/``--decimal``/``--encoding``) and the column mapping.
 
 [1] or computed from the operating point ``n_m_rpm`` + ``m_m_nm``; [2] or computed as
 inverters + fuel-cell auxiliaries from the columns above (:mod:`.sources`).
@@ -40,7 +45,8 @@ are ignored. Files with other names are read through a column mapping ``{"Coolan
 
 Checks (each failure is a one-line :class:`~truckcool.errors.InputError` naming the file, the
 column and the row; for CSV the row is the file's line number): a required column missing; a
-column whose unit does not parse (``t_cl1_f``) or that appears twice; a value that is not a
+column whose unit does not parse (``t_cl1_f``) or that appears twice (every missing column is
+named in one message); a value that is not a
 number; missing values in a run longer than ``MAX_GAP_SAMPLES`` (shorter interior runs are
 filled linearly, runs at the start or the end are refused); time not strictly increasing or
 not on a uniform step (a gap); a temperature outside -40..200 degC (the ambient:
@@ -56,10 +62,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from truckcool import tabular
 from truckcool.errors import InputError
 from truckcool.fileio import atomic_path
 from truckcool.identification.sources import derive_heat_loads
-from truckcool.params import AMBIENT_RANGE_C, read_toml
+from truckcool.params import AMBIENT_RANGE_C
 
 MAX_GAP_SAMPLES = 3
 """Longest run of missing samples in a column that is filled by linear interpolation."""
@@ -68,24 +75,10 @@ T_MIN_C, T_MAX_C = -40.0, 200.0
 STEP_TOLERANCE = 0.01
 """Relative deviation of a time step from the first one above which the time base has a gap."""
 
-_TEMP = {"c": (1.0, 0.0), "k": (1.0, -273.15)}
-_QUANTITIES: dict[str, dict[str, tuple[float, float]]] = {
-    "t": {"s": (1.0, 0.0), "min": (60.0, 0.0), "h": (3600.0, 0.0)},
-    "t_cl1": _TEMP, "t_m": _TEMP, "t_oil": _TEMP, "t_aux": _TEMP, "t_cl2": _TEMP,
-    "t_amb": _TEMP,
-    "q_loss_m": {"w": (1.0, 0.0), "kw": (1000.0, 0.0)},
-    "q_loss_aux": {"w": (1.0, 0.0), "kw": (1000.0, 0.0)},
-    "m_m": {"nm": (1.0, 0.0)},
-    "q_loss_inv": {"w": (1.0, 0.0), "kw": (1000.0, 0.0)},
-    "q_loss_fc_aux": {"w": (1.0, 0.0), "kw": (1000.0, 0.0)},
-    "p_fc": {"w": (1.0, 0.0), "kw": (1000.0, 0.0)},
-    "v": {"kmh": (1.0, 0.0), "ms": (3.6, 0.0)},
-    "n_m": {"rpm": (1.0, 0.0)},
-    "mdot_oil": {"kg_s": (1.0, 0.0)},
-    "n_fan": {"rpm": (1.0, 0.0)},
-    "n_pump": {"rpm": (1.0, 0.0)},
-}
-"""Quantity -> {unit: (factor, offset)}: canonical value = factor * value + offset."""
+_QUANTITIES = ("t", "t_cl1", "t_m", "t_oil", "t_aux", "t_cl2", "q_loss_m", "q_loss_aux", "m_m",
+               "q_loss_inv", "q_loss_fc_aux", "p_fc", "v", "n_m", "mdot_oil", "t_amb", "n_fan",
+               "n_pump")
+"""The quantities of a campaign; their unit suffixes are those of :mod:`truckcool.tabular`."""
 _REQUIRED = ("t", "t_cl1", "t_m", "t_oil", "v", "t_amb", "n_fan", "n_pump")
 _NON_NEGATIVE = ("q_loss_m", "q_loss_aux", "q_loss_inv", "q_loss_fc_aux", "p_fc", "v",
                  "mdot_oil", "n_fan", "n_pump")
@@ -154,90 +147,31 @@ class Campaign:
 
 
 def parse_column_name(name: str) -> tuple[str, str] | None:
-    """``(quantity, unit)`` of a canonical column name, ``None`` for an unrelated column.
+    """``(quantity, unit)`` of a campaign column name, ``None`` for an unrelated column.
 
-    Raises ``ValueError`` when the name starts with a known quantity but its unit is unknown.
+    Raises ``ValueError`` when the name starts with a known quantity but its unit is unknown
+    (:func:`truckcool.tabular.parse_column_name` on the campaign's quantities).
     """
-    for quantity in sorted(_QUANTITIES, key=len, reverse=True):
-        if not name.startswith(quantity + "_"):
-            continue
-        unit = name[len(quantity) + 1:]
-        units = _QUANTITIES[quantity]
-        if unit in units:
-            return quantity, unit
-        # A unit-shaped suffix (as many tokens as a valid unit) is a unit we do not know;
-        # anything longer is another column that merely shares the prefix (t_coolant_in_c).
-        if unit.count("_") in {u.count("_") for u in units}:
-            raise ValueError(f"unit '{unit}' of column '{name}' does not parse; "
-                             f"valid units of {quantity}: {', '.join(units)}")
-    return None
+    return tabular.parse_column_name(name, _QUANTITIES)
+
+
+def check_mapping(mapping: dict[str, str], source: str) -> None:
+    """Refuse a mapping target that is not a campaign column (``quantity_unit``)."""
+    tabular.check_mapping_targets(mapping, source, _QUANTITIES, what="campaign column")
 
 
 def parse_mapping(items: list[str] | tuple[str, ...], source: str = "--map") -> dict[str, str]:
     """``["Coolant T=t_cl1_c", ...]`` -> ``{"Coolant T": "t_cl1_c"}`` (targets checked)."""
-    mapping = {}
-    for item in items:
-        if "=" not in item:
-            raise InputError(f"mapping '{item}' must read 'SOURCE COLUMN=canonical_name'",
-                             path=source)
-        src, dst = (s.strip() for s in item.rsplit("=", 1))
-        mapping[src] = dst
-    check_mapping(mapping, source)
-    return mapping
+    return tabular.parse_mapping(items, source, check_mapping)
 
 
 def load_mapping(path: str | Path) -> dict[str, str]:
     """Column mapping from a TOML file with a ``[columns]`` table: ``"Coolant T" = "t_cl1_c"``."""
-    data = read_toml(path)
-    table = data.get("columns") if set(data) == {"columns"} else None
-    if not isinstance(table, dict) or not all(isinstance(v, str) for v in table.values()):
-        raise InputError("expected only a [columns] table of \"source name\" = \"canonical_name\"",
-                         path=path)
-    check_mapping(table, str(path))
-    return dict(table)
-
-
-def check_mapping(mapping: dict[str, str], source: str) -> None:
-    for src, dst in mapping.items():
-        try:
-            parsed = parse_column_name(dst)
-        except ValueError as err:
-            raise InputError(f"mapping '{src}={dst}': {err}", path=source) from None
-        if parsed is None:
-            raise InputError(f"mapping '{src}={dst}': '{dst}' is not a campaign column; valid "
-                             f"quantities: {', '.join(_QUANTITIES)} (name_unit, e.g. t_cl1_c)",
-                             path=source)
-
-
-def _read_table(path: Path) -> tuple[pd.DataFrame, int]:
-    """Raw string table and the file line of its first data row (CSV) or 1 (Parquet: row)."""
-    if not path.exists():
-        raise InputError("file not found", path=path)
-    if path.is_dir() and path.suffix.lower() not in (".parquet", ".pq"):  # a dataset folder is ok
-        raise InputError("is a folder, not a file", path=path)
-    if path.suffix.lower() in (".parquet", ".pq"):
-        try:
-            frame = pd.read_parquet(path)
-        except Exception as err:  # pyarrow raises many types for a corrupt file
-            raise InputError(f"not a readable Parquet file ({type(err).__name__})", path=path) from None
-        return frame.astype(object).where(frame.notna(), "").astype(str), 1
-    with path.open("r", encoding="utf-8", errors="replace") as fh:
-        n_comment = 0
-        for line in fh:
-            if not line.startswith("#"):
-                break
-            n_comment += 1
-    try:
-        frame = pd.read_csv(path, skiprows=n_comment, dtype=str, keep_default_na=False,
-                            skipinitialspace=True)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
-        raise InputError(f"not a readable CSV table: {str(err).splitlines()[0]}", path=path) from None
-    frame.columns = [str(c).strip() for c in frame.columns]
-    return frame, n_comment + 2
+    return tabular.load_mapping(path, check_mapping)
 
 
 def read_campaign(path: str | Path, mapping: dict[str, str] | None = None, *,
-                  components=None) -> Campaign:
+                  components=None, dialect: tabular.Dialect | None = None) -> Campaign:
     """Read and check a campaign file (CSV or Parquet), see the module docstring for the format.
 
     Parameters
@@ -248,6 +182,8 @@ def read_campaign(path: str | Path, mapping: dict[str, str] | None = None, *,
         Source column name -> canonical name with unit (``{"Coolant T": "t_cl1_c"}``).
     components : truckcool.vehicle.ComponentData, optional
         Maps for heat loads computed from their sources (:mod:`.sources`); default shipped.
+    dialect : truckcool.tabular.Dialect, optional
+        Separator, decimal mark, encoding of a CSV file (else detected).
 
     Returns
     -------
@@ -261,43 +197,40 @@ def read_campaign(path: str | Path, mapping: dict[str, str] | None = None, *,
         One line naming the file, the column and the row of the first problem found.
     """
     path = Path(path)
-    raw, first_row = _read_table(path)
-    row_word = "line" if first_row > 1 else "row"
-    mapping = mapping or {}
-    for src in mapping:
-        if src not in raw.columns:
-            raise InputError(f"mapped column '{src}' is not in the file; columns: "
-                             f"{', '.join(map(str, raw.columns))}", path=path)
-    raw = raw.rename(columns=mapping)
+    if path.is_dir() and path.suffix.lower() not in tabular.PARQUET_SUFFIXES:
+        raise InputError("is a folder, not a file", path=path)  # a Parquet dataset folder is ok
+    frame = tabular.read_frame(path, dialect)
+    frame.data.columns = tabular.apply_mapping(list(map(str, frame.data.columns)), mapping, path)
+    raw = frame.data
+    header_line = frame.first_line - 1 if frame.first_line else None
     found: dict[str, tuple[str, str]] = {}
     for col in raw.columns:
         try:
             parsed = parse_column_name(col)
         except ValueError as err:
-            raise InputError(str(err), path=path, line=first_row - 1 if row_word == "line" else None) from None
+            raise InputError(str(err), path=path, line=header_line) from None
         if parsed is None:
             continue
         if parsed[0] in found:
             raise InputError(f"columns '{found[parsed[0]][0]}' and '{col}' both give "
                              f"{parsed[0]}; keep one", path=path)
         found[parsed[0]] = (col, parsed[1])
-    missing = [q for q in _REQUIRED if q not in found]
-    if missing:
-        q = missing[0]
-        units = _QUANTITIES[q]
-        raise InputError(f"required column '{q}_{next(iter(units))}' is missing (quantity {q}, "
-                         f"units {', '.join(units)}); use --map for other names", path=path)
+    missing = [f"'{tabular.canonical_name(q)}' (quantity {q}, units "
+               f"{', '.join(tabular.units_of(q))})" for q in _REQUIRED if q not in found]
     if "n_m" not in found and "mdot_oil" not in found:
-        raise InputError("required column 'n_m_rpm' (motor speed) or 'mdot_oil_kg_s' (oil flow "
-                         "of one motor) is missing; use --map for other names", path=path)
+        missing.append("'n_m_rpm' (motor speed) or 'mdot_oil_kg_s' (oil flow of one motor)")
+    if missing:
+        word = "column" if len(missing) == 1 else "columns"
+        raise InputError(f"required {word} {'; '.join(missing)} "
+                         f"{'is' if len(missing) == 1 else 'are'} missing; use --map for other "
+                         f"names{frame.hint}", path=path)
     if len(raw) < 2:
         raise InputError("the table needs at least two rows of data", path=path)
 
-    values = {q: _numeric(path, raw[col], col, first_row, row_word) for q, (col, _) in found.items()}
+    row_word, first_row = ("line", frame.first_line) if frame.first_line else ("row", 1)
+    values = {q: _numeric(frame, col) for q, (col, _) in found.items()}
     for q, (col, unit) in found.items():
-        factor, offset = _QUANTITIES[q][unit]
-        with np.errstate(over="ignore", invalid="ignore"):
-            converted = factor * values[q] + offset
+        converted = tabular.to_canonical(values[q], q, unit)
         bad = np.flatnonzero(~np.isfinite(converted))
         if bad.size:  # e.g. 1e308 kW: finite as written, infinite in W
             i = int(bad[0])
@@ -322,15 +255,10 @@ def read_campaign(path: str | Path, mapping: dict[str, str] | None = None, *,
         t_aux_c=values.get("t_aux"), t_cl2_c=values.get("t_cl2"), source=str(path))
 
 
-def _numeric(path, column: pd.Series, name: str, first_row: int, row_word: str) -> np.ndarray:
-    text = column.astype(str).str.strip()
-    missing = text.str.lower().isin(("", "nan", "na", "n/a", "null"))
-    nums = pd.to_numeric(text.where(~missing, "nan"), errors="coerce").to_numpy(float, copy=True)
-    bad = np.flatnonzero(np.isnan(nums) & ~missing.to_numpy() | np.isinf(nums))
-    if bad.size:
-        i = int(bad[0])
-        raise InputError(f"column '{name}': value '{text.iloc[i]}' is not a finite number "
-                         f"({row_word} {first_row + i})", path=path)
+def _numeric(frame: tabular.Frame, name: str) -> np.ndarray:
+    """Column ``name`` as floats, short interior runs of missing values filled linearly."""
+    nums = tabular.numeric(frame, name, allow_missing=True)
+    path = frame.path
     nan = np.isnan(nums)
     if not nan.any():
         return nums
@@ -341,7 +269,7 @@ def _numeric(path, column: pd.Series, name: str, first_row: int, row_word: str) 
         if b - a > MAX_GAP_SAMPLES or a == 0 or b == nums.size:
             where = "at the start" if a == 0 else "at the end" if b == nums.size else "inside"
             raise InputError(f"column '{name}': {b - a} missing value(s) {where} of the record "
-                             f"from {row_word} {first_row + a} (at most {MAX_GAP_SAMPLES} "
+                             f"from {frame.where(int(a))} (at most {MAX_GAP_SAMPLES} "
                              f"interior samples in a row are filled)", path=path)
     idx = np.arange(nums.size)
     nums[nan] = np.interp(idx[nan], idx[~nan], nums[~nan])
