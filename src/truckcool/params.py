@@ -66,6 +66,22 @@ def check_ambient_c(ambient_c: float, *, what: str = "ambient", path: str | Path
     return value
 
 
+def check_ambient_series(t_amb_c, *, what: str = "ambient", path: str | Path | None = None,
+                         line_of=None) -> np.ndarray:
+    """:func:`check_ambient_c` per sample: the first sample outside the range is the error.
+
+    ``line_of(row)`` gives the file line of a row (None: the message names no line).
+    """
+    values = np.asarray(t_amb_c, float)
+    lo, hi = AMBIENT_RANGE_C
+    bad = np.flatnonzero(~((values >= lo) & (values <= hi)))
+    if bad.size:
+        row = int(bad[0])
+        check_ambient_c(values[row], what=what, path=path,
+                        line=None if line_of is None else line_of(row))
+    return values
+
+
 def quantity(default: float, unit: str, source: str, doc: str, **bounds: float) -> Any:
     """A documented physical quantity: default, unit, source and validation bounds.
 

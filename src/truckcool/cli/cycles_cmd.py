@@ -6,7 +6,14 @@ from pathlib import Path
 
 import click
 
-from truckcool.cli.options import cycles_dir_option, force_option
+from truckcool.cli.options import (
+    cycle_map_option,
+    cycles_dir_option,
+    dialect_options,
+    force_option,
+    reading,
+    weather_option,
+)
 from truckcool.errors import InputError
 from truckcool.fileio import atomic_path, json_text, save_figure
 
@@ -27,12 +34,14 @@ def list_cmd() -> None:
         click.echo(f"{name:26s} {origin}")
 
 
-def _stats(name: str, cycles_dir, force: bool):
+def _stats(name: str, cycles_dir, force: bool, read: dict):
     from truckcool.cycles import load_cycle
     from truckcool.cycles.stats import cycle_statistics
     from truckcool.vehicle import drive
 
-    cycle = load_cycle(name, cycles_dir, allow_implausible=force)
+    dialect, mapping = reading(**read)
+    cycle = load_cycle(name, cycles_dir, allow_implausible=force, dialect=dialect,
+                       mapping=mapping)
     trace = drive(cycle)
     return cycle, trace, cycle_statistics(trace)
 
@@ -42,9 +51,11 @@ def _stats(name: str, cycles_dir, force: bool):
 @click.option("--json", "as_json", is_flag=True, help="Print the statistics as JSON.")
 @cycles_dir_option
 @force_option
-def show_cmd(cycle: str, as_json: bool, cycles_dir, force: bool) -> None:
+@dialect_options
+@cycle_map_option
+def show_cmd(cycle: str, as_json: bool, cycles_dir, force: bool, **read) -> None:
     """Statistics of CYCLE (a name or a .vdri/.csv path), as driven at 1 Hz."""
-    _, _, st = _stats(cycle, cycles_dir, force)
+    _, _, st = _stats(cycle, cycles_dir, force, read)
     d = st.to_dict()
     if as_json:
         click.echo(json_text(d))
@@ -63,18 +74,21 @@ def show_cmd(cycle: str, as_json: bool, cycles_dir, force: bool) -> None:
 
 @cycles_group.command("plot")
 @click.argument("cycle")
-@click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False), required=True,
-              help="PNG file to write.")
+@click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False),
+              help="PNG file to write [default: <cycle>.png in the current folder].")
 @cycles_dir_option
 @force_option
-def plot_cmd(cycle: str, output: Path, cycles_dir, force: bool) -> None:
+@dialect_options
+@cycle_map_option
+def plot_cmd(cycle: str, output: Path | None, cycles_dir, force: bool, **read) -> None:
     """Speed and grade of CYCLE over distance (like the paper's Fig. 10)."""
     from matplotlib.figure import Figure
 
+    output = output or Path(f"{Path(cycle).stem}.png")
     if output.suffix.lower() != ".png":
         raise InputError("the plot is written as PNG: give an output file ending in .png",
                          path=output)
-    cyc, trace, st = _stats(cycle, cycles_dir, force)
+    cyc, trace, st = _stats(cycle, cycles_dir, force, read)
     fig = Figure(figsize=(10, 3.6), layout="constrained")
     ax = fig.subplots()
     km = trace.s_m / 1000.0
@@ -91,19 +105,36 @@ def plot_cmd(cycle: str, output: Path, cycles_dir, force: bool) -> None:
 
 @click.command("disturbances")
 @click.option("--cycle", "cycle", required=True, help="Cycle name or .vdri/.csv path.")
-@click.option("--ambient", "ambient_c", type=float, required=True, help="Ambient temperature, degC.")
+@click.option("--ambient", "ambient_c", type=float,
+              help="Constant ambient temperature, degC (required unless --weather or a cycle "
+                   "file with a t_amb_c column gives it).")
 @click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False), required=True,
               help="Parquet file to write.")
 @cycles_dir_option
 @force_option
-def disturbances_cmd(cycle: str, ambient_c: float, output: Path, cycles_dir, force: bool) -> None:
-    """The 1 Hz disturbances of a cycle at a constant ambient (Parquet)."""
+@dialect_options
+@cycle_map_option
+@weather_option
+def disturbances_cmd(cycle: str, ambient_c: float | None, output: Path, cycles_dir,
+                     force: bool, weather: Path | None, **read) -> None:
+    """The 1 Hz disturbances of a cycle at an ambient (Parquet)."""
     from truckcool.cycles import load_cycle
+    from truckcool.cycles.weather import read_weather
     from truckcool.params import check_ambient_c
     from truckcool.vehicle import build_disturbances
 
-    check_ambient_c(ambient_c, what="--ambient")
-    df = build_disturbances(load_cycle(cycle, cycles_dir, allow_implausible=force), ambient_c)
+    if ambient_c is not None:
+        check_ambient_c(ambient_c, what="--ambient")
+        if weather is not None:
+            raise InputError("give --ambient (constant) or --weather (varying), not both")
+    dialect, mapping = reading(**read)
+    cyc = load_cycle(cycle, cycles_dir, allow_implausible=force, dialect=dialect,
+                     mapping=mapping)
+    if ambient_c is not None and cyc.t_amb_c is not None:
+        raise InputError("the cycle file has its own t_amb_c column: drop --ambient",
+                         path=cyc.source)
+    df = build_disturbances(cyc, ambient_c,
+                            weather=read_weather(weather, dialect) if weather else None)
     meta = {k: v for k, v in df.attrs.items() if k != "energy_kwh"}
     out = df.copy()
     out.attrs = {"truckcool": json_text({**meta, "energy_kwh": df.attrs["energy_kwh"]},

@@ -21,6 +21,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from truckcool.cli.options import dialect_options
 from truckcool.cli.outputs import (
     identify_identity,
     no_html_option,
@@ -30,6 +31,7 @@ from truckcool.cli.outputs import (
 )
 from truckcool.errors import InputError
 from truckcool.provenance import write_run_json
+from truckcool.tabular import Dialect
 
 
 @click.command("identify")
@@ -55,8 +57,10 @@ from truckcool.provenance import write_run_json
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary on stdout.")
 @overwrite_option
 @no_html_option
+@dialect_options
 def identify(data, synthetic, seed, hours, noise_free, maps, map_file, split_min,
-             estimate_offsets, out_dir, as_json, overwrite, no_html) -> None:
+             estimate_offsets, out_dir, as_json, overwrite, no_html, sep, decimal,
+             encoding) -> None:
     """Identify the MT-circuit parameters from bench data and validate on held-out data."""
     from truckcool.fileio import json_text
     from truckcool.identification import (
@@ -86,7 +90,8 @@ def identify(data, synthetic, seed, hours, noise_free, maps, map_file, split_min
         mapping=mapping, split_min=split_min, fit_settings=fit_settings), overwrite)
     console = Console(stderr=True)
     if not synthetic:
-        campaign = read_campaign(data, mapping)
+        campaign = read_campaign(data, mapping, dialect=Dialect.from_options(sep, decimal,
+                                                                              encoding))
         split = 280.0 if split_min is None else split_min
         split_index(campaign, split)  # refuse a bad split before any work starts
     with Progress(TextColumn("[bold]fit[/] eval"), BarColumn(), MofNCompleteColumn(),

@@ -32,3 +32,57 @@ def force_option(f):
         "--force", "force", is_flag=True,
         help="Run a cycle the plausibility checks warn about (speeds that look like m/s); "
              "hard limits still apply.")(f)
+
+
+def dialect_options(f):
+    """``--sep``, ``--decimal``, ``--encoding``: how a CSV input is written (else detected).
+
+    The values arrive as ``sep``, ``decimal``, ``encoding``; :func:`reading` turns them into a
+    :class:`truckcool.tabular.Dialect`.
+    """
+    f = click.option("--encoding", "encoding", metavar="NAME",
+                     help="Text encoding of the CSV input (utf-8, cp1252, latin-1) "
+                          "[default: detected].")(f)
+    f = click.option("--decimal", "decimal", type=click.Choice([".", ","]),
+                     help="Decimal mark of the CSV input [default: detected; ',' when the "
+                          "separator is ';' and numbers read 1,5].")(f)
+    return click.option("--sep", "sep", metavar="SEP",
+                        help="Field separator of the CSV input: ',' ';' or '\\t' (tab) "
+                             "[default: detected from the header].")(f)
+
+
+def cycle_map_option(f):
+    """``--map "Geschwindigkeit=v_kmh"`` (repeatable): read other column names of a cycle file.
+
+    The value arrives as ``maps`` (a tuple of ``SOURCE=CANONICAL`` strings).
+    """
+    return click.option("--map", "maps", multiple=True, metavar="SOURCE=CANONICAL",
+                        help="Read a cycle-file column under a cycle column name, e.g. --map "
+                             "\"Geschwindigkeit=v_kmh\" (repeatable).")(f)
+
+
+def weather_option(f):
+    """``--weather FILE``: the ambient over time or distance (``t_s|s_m, t_amb_c``)."""
+    return click.option("--weather", "weather", type=click.Path(dir_okay=False, path_type=Path),
+                        help="Weather CSV (t_s or s_m, and t_amb_c), interpolated onto the run: "
+                             "a time-varying ambient instead of the constant --ambient.")(f)
+
+
+def reading(sep=None, decimal=None, encoding=None, maps=()):
+    """The :class:`~truckcool.tabular.Dialect` (None: detect) and the cycle-column mapping
+    (None: none) of the options above."""
+    from truckcool.cycles.readers import check_mapping
+    from truckcool.tabular import Dialect, parse_mapping
+
+    mapping = parse_mapping(list(maps), "--map", check_mapping) if maps else None
+    return Dialect.from_options(sep, decimal, encoding), mapping
+
+
+def ambient_given() -> bool:
+    """Whether ``--ambient`` was given on the command line (or by its environment variable),
+    not taken from its default."""
+    from click.core import ParameterSource
+
+    ctx = click.get_current_context()
+    return ctx.get_parameter_source("ambient_c") in (ParameterSource.COMMANDLINE,
+                                                     ParameterSource.ENVIRONMENT)

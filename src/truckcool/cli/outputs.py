@@ -29,7 +29,7 @@ from truckcool.provenance import (
     write_run_json,
 )
 
-SIMULATE_FILES = ("timeseries.parquet", "estimates.parquet", "summary.json", "run.json",
+SIMULATE_FILES = ("timeseries.parquet", "timeseries.csv", "estimates.parquet", "summary.json", "run.json",
                   "t_cl1.png", "actuators.png", "cooling_power.png", "report.html")
 """Every file ``simulate`` may write; a replaced folder loses those the new run does not."""
 
@@ -52,14 +52,38 @@ def _options() -> dict[str, Any]:
     return dict(ctx.params) if ctx is not None else {}
 
 
-def simulate_identity(cycle: str, ambient_c: float, controller: str, config, *,
+def simulate_identity(cycle: str, ambient_c: float | None, controller: str, config, *,
                       cycles_dir=None, duration_s: float | None = None, estimator: str = "none",
-                      sensor_noise_k: float | None = None, seed: int = 0) -> dict[str, Any]:
-    """Everything a ``simulate`` result depends on (the effective config and the options)."""
-    return {"cycle": cycle, "cycle_sha256": cycle_digest(cycle, cycles_dir),
-            "ambient_c": float(ambient_c), "controller": controller, "duration_s": duration_s,
-            "estimator": estimator, "sensor_noise_k": sensor_noise_k, "seed": seed,
-            "config": config_dict(config)}
+                      sensor_noise_k: float | None = None, seed: int = 0,
+                      disturbances=None, weather=None, dialect=None,
+                      mapping: dict | None = None) -> dict[str, Any]:
+    """Everything a ``simulate`` result depends on (the effective config and the options).
+
+    With ``disturbances`` (a logged disturbance file) its hash stands for the cycle's;
+    ``weather``, ``dialect`` and ``mapping`` are recorded only when given.
+    """
+    identity = {"cycle": cycle,
+                "cycle_sha256": None if disturbances else cycle_digest(cycle, cycles_dir),
+                "ambient_c": None if ambient_c is None else float(ambient_c),
+                "controller": controller, "duration_s": duration_s, "estimator": estimator,
+                "sensor_noise_k": sensor_noise_k, "seed": seed, "config": config_dict(config)}
+    if disturbances is not None:
+        identity["disturbances_sha256"] = _digest(disturbances, "disturbance file")
+    if weather is not None:
+        identity["weather_sha256"] = _digest(weather, "weather file")
+    if dialect is not None:
+        identity["dialect"] = asdict(dialect)
+    if mapping:
+        identity["mapping"] = dict(mapping)
+    return identity
+
+
+def _digest(path, what: str) -> str:
+    from truckcool.errors import InputError
+
+    if not Path(path).is_file():
+        raise InputError(f"{what} not found", path=path)
+    return file_sha256(path)
 
 
 def prepare_simulate(cycle: str, name: str, ambient_c: float, controller: str, config, out,
@@ -77,10 +101,13 @@ def prepare_simulate(cycle: str, name: str, ambient_c: float, controller: str, c
     record = run_record("simulate", identity, _options())
     if out is None:
         estimator = options.get("estimator", "none")
-        base = f"{name}-{ambient_c:g}C-{controller}" + (f"-{estimator}" if estimator != "none"
-                                                        else "")
+        amb = (f"{ambient_c:g}C" if ambient_c is not None
+               else f"weather-{Path(options['weather']).stem}" if options.get("weather")
+               else "logged")
+        base = f"{name}-{amb}-{controller}" + (f"-{estimator}" if estimator != "none" else "")
         default = simulate_identity(cycle, ambient_c, controller, RunConfig(),
-                                    cycles_dir=options.get("cycles_dir"))
+                                    cycles_dir=options.get("cycles_dir"),
+                                    disturbances=options.get("disturbances"))
         is_default = identity_hash(default) == record["identity_sha256"]
         out = Path("out") / (base if is_default else f"{base}-{short_hash(record)}")
     check_output_dir(out, record, marker="summary.json", overwrite=overwrite)

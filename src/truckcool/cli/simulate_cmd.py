@@ -11,7 +11,14 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from truckcool.cli.options import force_option
+from truckcool.cli.options import (
+    ambient_given,
+    cycle_map_option,
+    dialect_options,
+    force_option,
+    reading,
+    weather_option,
+)
 from truckcool.cli.outputs import (
     finish_simulate,
     no_html_option,
@@ -19,6 +26,7 @@ from truckcool.cli.outputs import (
     prepare_simulate,
     write_html,
 )
+from truckcool.errors import InputError
 from truckcool.estimation import ESTIMATOR_KINDS
 from truckcool.fileio import atomic_path, json_text
 from truckcool.provenance import RUN_JSON
@@ -31,9 +39,10 @@ def _write_atomic(path: Path, write) -> None:
         write(tmp)
 
 
-def _print_summary(summary: dict, out: Path, html: bool = True) -> None:
+def _print_summary(summary: dict, out: Path, written: list[str], ambient_varies: bool) -> None:
     console = Console(stderr=False)
-    table = Table(title=f"{summary['cycle']} at {summary['ambient_c']:g} \N{DEGREE SIGN}C, "
+    table = Table(title=f"{summary['cycle']} at {summary['ambient_c']:g} \N{DEGREE SIGN}C"
+                        f"{' (mean)' if ambient_varies else ''}, "
                         f"controller {summary['controller']}", show_header=True)
     table.add_column("metric")
     table.add_column("value", justify="right")
@@ -47,7 +56,7 @@ def _print_summary(summary: dict, out: Path, html: bool = True) -> None:
     for key, label in (("t_cl1", "T_cl1"), ("t_aux", "T_aux"), ("t_cl2", "T_cl2"), ("t_m", "T_M"),
                        ("t_oil", "T_oil")):
         rows.append((f"{label} mean / max", f"{summary[f'{key}_mean_c']:.2f} / "
-                                            f"{summary[f'{key}_max_c']:.2f} degC"))
+                                            f"{summary[f'{key}_max_c']:.2f} \N{DEGREE SIGN}C"))
     rows.append(("limits", "held" if summary["limits_ok"] else
                  "VIOLATED: " + ", ".join(summary["limits_violated"])))
     if "nmpc_solve_ms_p50" in summary:
@@ -69,10 +78,8 @@ def _print_summary(summary: dict, out: Path, html: bool = True) -> None:
     for r in rows:
         table.add_row(*r)
     console.print(table)
-    console.print(f"wrote {out}/timeseries.parquet, summary.json, run.json, t_cl1.png, "
-                  f"actuators.png, cooling_power.png"
-                  + (", estimates.parquet" if summary.get("estimator") else "")
-                  + (", report.html" if html else ""))
+    files = [written[0], "run.json", *written[1:]]
+    console.print(f"wrote {out}/{', '.join(files)}")
 
 
 def _forecast_table(kind: str | None, error: float | None) -> dict | None:
@@ -134,22 +141,44 @@ def _forecast_table(kind: str | None, error: float | None) -> dict | None:
 @overwrite_option
 @no_html_option
 @force_option
+@dialect_options
+@cycle_map_option
+@weather_option
+@click.option("--csv", "as_csv", is_flag=True,
+              help="Also write the time series as timeseries.csv (beside the Parquet file).")
+@click.option("--disturbances", "disturbances", type=click.Path(dir_okay=False, path_type=Path),
+              help="Run on a logged heat-load series instead of a cycle: a Parquet/CSV file with "
+                   "the columns 'truckcool disturbances' writes (t_s, q_loss_m_w, q_loss_aux_w, "
+                   "v_kmh, mdot_oil_kg_s[, t_amb_c, s_m]).")
 def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, as_json,
              estimator, sensor_noise_k, seed, forecast_kind, forecast_error, overwrite, no_html,
-             force):
+             force, sep, decimal, encoding, maps, weather, as_csv, disturbances):
     """Run one controller over one cycle at one ambient temperature.
 
     The default --out is out/<cycle>-<ambient>C-<controller>, with a short hash of the
     configuration appended when the run differs from the default one (see run.json). A folder
-    made with another configuration is refused unless --overwrite.
+    made with another configuration is refused unless --overwrite. The ambient varies over the
+    run with --weather FILE or a t_amb_c column in the cycle file (which takes precedence over
+    --ambient); --disturbances FILE runs on logged disturbances instead of a cycle.
     """
-    name = Path(cycle).stem if os.sep in cycle or cycle.endswith((".vdri", ".csv")) else cycle
+    dialect, mapping = reading(sep, decimal, encoding, maps)
+    if not ambient_given() and (weather is not None or disturbances is not None):
+        ambient_c = None  # the file's ambient (the default applies to a cycle only)
+    elif weather is not None:
+        raise InputError("give --ambient (constant) or --weather (varying), not both")
+    if disturbances is not None:
+        if weather is not None or maps:
+            raise InputError("--weather and --map apply to cycle files, not to --disturbances")
+        cycle = str(disturbances)
+    name = Path(cycle).stem if (os.sep in cycle or disturbances is not None
+                                or cycle.endswith((".vdri", ".csv"))) else cycle
     run_config = with_forecast(load_run_config(config),
                                _forecast_table(forecast_kind, forecast_error))
     out, record = prepare_simulate(cycle, name, ambient_c, controller, run_config, out,
                                    overwrite, cycles_dir=cycles_dir, duration_s=duration_s,
                                    estimator=estimator, sensor_noise_k=sensor_noise_k,
-                                   seed=seed)
+                                   seed=seed, disturbances=disturbances, weather=weather,
+                                   dialect=dialect, mapping=mapping)
     progress = Progress(TextColumn("[bold]simulating"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
                         TimeRemainingColumn(), transient=True, console=Console(stderr=True),
                         disable=not sys.stderr.isatty())
@@ -162,12 +191,17 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
         case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir, config=run_config,
                         duration_s=duration_s, keep_timeseries=True, progress=report,
                         estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed,
-                        allow_implausible=force)
+                        allow_implausible=force, dialect=dialect, mapping=mapping,
+                        weather=weather, disturbances=disturbances)
     out.mkdir(parents=True, exist_ok=True)
     summary = {**case.summary, "provenance": RUN_JSON}
     written = ["timeseries.parquet", "summary.json", "t_cl1.png", "actuators.png",
                "cooling_power.png"]
     _write_atomic(out / "timeseries.parquet", lambda p: case.timeseries.to_parquet(p, index=False))
+    if as_csv:
+        _write_atomic(out / "timeseries.csv",
+                      lambda p: case.timeseries.to_csv(p, index=False, float_format="%.10g"))
+        written.append("timeseries.csv")
     case.result.plot(out, config=run_config)
     if case.estimator is not None and hasattr(case.estimator, "to_pandas"):
         frame = case.estimator.to_pandas()
@@ -181,4 +215,6 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
     if as_json:
         click.echo(text)
     else:
-        _print_summary(summary, out, html=not no_html)
+        amb = case.timeseries["t_amb_c"]
+        _print_summary(summary, out, written + ([] if no_html else ["report.html"]),
+                       ambient_varies=bool(amb.max() > amb.min()))

@@ -26,7 +26,7 @@ import numpy as np
 from truckcool.cycles.model import Cycle
 from truckcool.cycles.table import Table, first_bad, read_table
 from truckcool.errors import InputError
-from truckcool.params import AMBIENT_RANGE_C
+from truckcool.params import check_ambient_series
 from truckcool.tabular import Dialect, missing_message, to_canonical, units_of
 
 GRADE_LIMIT_PCT = 30.0
@@ -184,10 +184,8 @@ def cycle_from_table(table: Table, name: str | None = None, *,
     grade = column(table, "grade")
     t_amb = column(table, "ambient")
     if t_amb is not None:
-        lo, hi = AMBIENT_RANGE_C
-        _check(table, (t_amb < lo) | (t_amb > hi),
-               f"ambient temperature outside the model's {lo:g}..{hi:g} degC (check the unit: "
-               f"t_amb_c in degC, t_amb_k in K)")
+        check_ambient_series(t_amb, what=f"column '{_find(table, 'ambient')}':",
+                             path=table.path, line_of=table.line_of)
     _check(table, v < 0, "negative speed")
     _check(table, np.abs(grade) > GRADE_LIMIT_PCT,
            f"grade beyond +-{GRADE_LIMIT_PCT:g} % (check the unit: percent expected)")

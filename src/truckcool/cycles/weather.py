@@ -18,7 +18,7 @@ import numpy as np
 
 from truckcool.cycles.table import first_bad, read_table
 from truckcool.errors import InputError
-from truckcool.params import AMBIENT_RANGE_C
+from truckcool.params import check_ambient_series
 from truckcool.tabular import Dialect, missing_message, parse_column_name, to_canonical
 
 AXES = {"t": "time", "s": "distance"}
@@ -98,10 +98,6 @@ def read_weather(path: str | Path, dialect: Dialect | None = None) -> AmbientPro
     if row is not None:
         raise InputError(f"column '{name}' is not increasing", path=table.path,
                          line=table.line_of(row))
-    lo, hi = AMBIENT_RANGE_C
-    row = first_bad((amb < lo) | (amb > hi))
-    if row is not None:
-        raise InputError(f"ambient {amb[row]:g} degC is outside the model's {lo:g}..{hi:g} "
-                         f"degC (check the unit: t_amb_c in degC, t_amb_k in K)",
-                         path=table.path, line=table.line_of(row))
+    check_ambient_series(amb, what=f"column '{found['t_amb'][0]}':", path=table.path,
+                         line_of=table.line_of)
     return AmbientProfile(axis, x, amb, str(table.path))

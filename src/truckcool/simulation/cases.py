@@ -83,7 +83,8 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
              seed: int = 0, config: RunConfig | None = None,
              forecast: dict[str, Any] | None = None,
              disturbances: str | Path | pd.DataFrame | None = None,
-             allow_implausible: bool = False) -> CaseResult:
+             allow_implausible: bool = False, dialect=None, mapping: dict | None = None,
+             weather=None) -> CaseResult:
     """Build the disturbances of ``cycle`` at ``ambient_c`` and run ``controller`` on them.
 
     Parameters
@@ -127,10 +128,22 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
     allow_implausible : bool
         Let the cycle plausibility warnings pass (CLI ``--force``, see
         :func:`truckcool.cycles.readers.check_plausible`).
+    dialect : truckcool.tabular.Dialect, optional
+        Separator, decimal mark, encoding of the cycle, weather or disturbance file (else
+        detected).
+    mapping : dict, optional
+        Column names of a cycle file read as cycle columns (``{"Speed": "v_kmh"}``).
+    weather : path or truckcool.cycles.weather.AmbientProfile, optional
+        Ambient over time or distance (:func:`truckcool.cycles.weather.read_weather`); it, or
+        a ``t_amb_c`` column of the cycle file, drives the ambient instead of ``ambient_c``
+        (which may then be None).
     """
     t0 = time.perf_counter()
-    if ambient_c is not None or disturbances is None:
+    if ambient_c is not None or (disturbances is None and weather is None):
         ambient_c = check_ambient_c(ambient_c)
+    if weather is not None and disturbances is not None:
+        raise InputError("a disturbance file has its own ambient (t_amb_c): drop the weather "
+                         "file")
     if duration_s is not None and not duration_s >= 2:  # also refuses NaN
         raise InputError(f"duration must be at least 2 s, got {duration_s}")
     if config is None:
@@ -145,14 +158,20 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         from truckcool.cycles import load_cycle
         from truckcool.vehicle import build_disturbances
 
-        cyc = load_cycle(cycle, cycles_dir, allow_implausible=allow_implausible)
-        dist = build_disturbances(cyc, ambient_c, vehicle_params=config.vehicle)
+        cyc = load_cycle(cycle, cycles_dir, allow_implausible=allow_implausible,
+                         dialect=dialect, mapping=mapping)
+        if isinstance(weather, (str, Path)):
+            from truckcool.cycles.weather import read_weather
+
+            weather = read_weather(weather, dialect)
+        dist = build_disturbances(cyc, ambient_c, vehicle_params=config.vehicle,
+                                  weather=weather)
     elif isinstance(disturbances, pd.DataFrame):
         dist = disturbances
     else:
         from truckcool.simulation.disturbance_file import read_disturbances
 
-        dist = read_disturbances(disturbances, ambient_c)
+        dist = read_disturbances(disturbances, ambient_c, dialect=dialect)
     if duration_s is not None:
         length_s = float(dist["t_s"].iloc[-1])
         if duration_s > length_s + 1.0:  # 1 s: the 1 Hz sampling of the drive

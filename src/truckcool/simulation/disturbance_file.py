@@ -21,7 +21,7 @@ import pandas as pd
 
 from truckcool.control.base import DISTURBANCE_NAMES
 from truckcool.errors import InputError
-from truckcool.params import AMBIENT_RANGE_C
+from truckcool.params import check_ambient_series
 from truckcool.tabular import QUANTITIES, Dialect, canonical_frame, read_frame
 
 
@@ -73,14 +73,8 @@ def read_disturbances(path: str | Path, ambient_c: float | None = None, *,
     if len(t) < 2 or t[0] != 0.0 or not np.allclose(np.diff(t), 1.0):
         raise InputError("t_s must run 0, 1, 2, ... s (1 Hz, at least 2 rows); resample the "
                          "log to 1 s first", path=path)
-    lo, hi = AMBIENT_RANGE_C
-    amb = df["t_amb_c"].to_numpy()
-    outside = np.flatnonzero((amb < lo) | (amb > hi))
-    if outside.size:
-        row = int(outside[0])
-        raise InputError(f"t_amb_c {amb[row]:g} degC at {frame.where(row)} is outside the "
-                         f"model's {lo:g}..{hi:g} degC (spans {amb.min():g}..{amb.max():g})",
-                         path=path, line=frame.line(row))
+    check_ambient_series(df["t_amb_c"].to_numpy(), what="column 't_amb_c':", path=path,
+                         line_of=frame.line)
     if (df["v_kmh"] < 0).any() or (df["q_loss_aux_w"] < 0).any() or (df["q_loss_m_w"] < 0).any():
         raise InputError("negative speed or heat load: v_kmh, q_loss_m_w and q_loss_aux_w "
                          "must be >= 0", path=path)
