@@ -19,6 +19,8 @@ Concurrency (threads of a process, processes of a pool, Dask workers sharing a h
 * the cache is bounded (:func:`cache_limit_bytes`, ``$TRUCKCOOL_CACHE_MAX_MB``, default
   500 MB): after each compile the least recently used libraries not in use are removed until
   the total fits;
+* :func:`compile_notice` registers a callback told before each compile (the CLI prints
+  "compiling the NMPC solver..." with it);
 * every compile appends a line to ``compile.log`` in the cache (time, host, pid, library,
   seconds), which ``truckcool cache info`` counts.
 
@@ -45,6 +47,8 @@ import tempfile
 import threading
 import time
 import warnings
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from functools import cache, lru_cache
@@ -203,6 +207,29 @@ def _key(source: bytes, cc: _Compiler) -> str:
     return h.hexdigest()[:16]
 
 
+_compile_listeners: list[Callable[[str], None]] = []
+
+
+@contextmanager
+def compile_notice(callback: Callable[[str], None]) -> Iterator[None]:
+    """Call ``callback(name)`` whenever a function is about to be compiled (not in the disk
+    cache yet) inside the ``with`` block: the CLI tells the user why the first run waits.
+
+    Parameters
+    ----------
+    callback : callable
+        Gets the CasADi function's name; called in the compiling thread, before the compiler
+        runs (a library another process is compiling, or one already cached, calls nothing).
+    """
+    with _state_lock:
+        _compile_listeners.append(callback)
+    try:
+        yield
+    finally:
+        with _state_lock:
+            _compile_listeners.remove(callback)
+
+
 def compiled(fun: ca.Function) -> ca.Function:
     """``fun`` as native code (same name, inputs and outputs), or ``fun`` itself if it cannot be.
 
@@ -260,6 +287,10 @@ def _load_or_compile(name: str, lib: Path, source: bytes, cc: _Compiler) -> None
             build_fd = _locked_fd(lib.with_suffix(".lock"), fcntl.LOCK_EX)
             try:
                 if not lib.exists():  # not built by whoever held the lock before us
+                    with _state_lock:
+                        listeners = list(_compile_listeners)
+                    for listener in listeners:
+                        listener(name)
                     _compile(name, lib, source, cc)
                     built = True
             finally:

@@ -7,12 +7,12 @@ import click
 from truckcool.codegen import CACHE_MAX_MB_ENV, cache_info, clear_cache
 
 
-@click.group("cache")
+@click.group("cache", short_help="The cache of compiled CasADi functions.")
 def cache_command() -> None:
     """The cache of compiled CasADi functions ($TRUCKCOOL_CACHE_DIR)."""
 
 
-@cache_command.command("info")
+@cache_command.command("info", short_help="Directory, libraries, size and limit.")
 def info() -> None:
     """Print the cache directory, its libraries, their total size and the size limit."""
     state = cache_info()

@@ -18,7 +18,7 @@ from truckcool.errors import InputError
 from truckcool.fileio import atomic_path, json_text, save_figure
 
 
-@click.group("cycles")
+@click.group("cycles", short_help="List, show and plot driving cycles.")
 def cycles_group() -> None:
     """Driving cycles: list the named ones, show their statistics, plot them."""
 
@@ -46,7 +46,7 @@ def _stats(name: str, cycles_dir, force: bool, read: dict):
     return cycle, trace, cycle_statistics(trace)
 
 
-@cycles_group.command("show")
+@cycles_group.command("show", short_help="Statistics of a cycle as driven at 1 Hz.")
 @click.argument("cycle")
 @click.option("--json", "as_json", is_flag=True, help="Print the statistics as JSON.")
 @cycles_dir_option
@@ -72,7 +72,7 @@ def show_cmd(cycle: str, as_json: bool, cycles_dir, force: bool, **read) -> None
                f"longest {st.acc_event_longest_s:.0f} s")
 
 
-@cycles_group.command("plot")
+@cycles_group.command("plot", short_help="Speed and grade over distance (PNG).")
 @click.argument("cycle")
 @click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False),
               help="PNG file to write [default: <cycle>.png in the current folder].")
@@ -103,7 +103,7 @@ def plot_cmd(cycle: str, output: Path | None, cycles_dir, force: bool, **read) -
     click.echo(f"wrote {output}")
 
 
-@click.command("disturbances")
+@click.command("disturbances", short_help="The 1 Hz disturbances of a cycle (Parquet).")
 @click.option("--cycle", "cycle", required=True, help="Cycle name or .vdri/.csv path.")
 @click.option("--ambient", "ambient_c", type=float,
               help="Constant ambient temperature, degC (required unless --weather or a cycle "

@@ -34,7 +34,7 @@ from truckcool.provenance import write_run_json
 from truckcool.tabular import Dialect
 
 
-@click.command("identify")
+@click.command("identify", short_help="Fit the circuit parameters to bench data.")
 @click.option("--data", type=click.Path(dir_okay=False, path_type=Path),
               help="Campaign file (CSV or Parquet) in the documented format.")
 @click.option("--synthetic", is_flag=True, help="Use the virtual test bench instead of a file.")

@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.table import Table
 
 
-@click.command("params")
+@click.command("params", short_help="List every setting of a run.")
 @click.option("--config", type=click.Path(dir_okay=False, path_type=Path),
               help="Show the values of this run configuration instead of the defaults.")
 @click.option("--toml", "as_toml", is_flag=True,

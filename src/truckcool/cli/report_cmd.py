@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 
-@click.command("report")
+@click.command("report", short_help="Write the HTML report of an output folder.")
 @click.argument("out", type=click.Path(file_okay=False, exists=True, path_type=Path))
 def report(out: Path) -> None:
     """Write OUT/report.html for the output folder of simulate, compare, study or identify.

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import click
@@ -82,6 +84,29 @@ def _print_summary(summary: dict, out: Path, written: list[str], ambient_varies:
     console.print(f"wrote {out}/{', '.join(files)}")
 
 
+COMPILE_NOTICE = "compiling the NMPC solver (once, about 30 s)\N{HORIZONTAL ELLIPSIS}"
+"""Printed on stderr when the NMPC's compiled functions are not in the disk cache yet."""
+
+
+@contextmanager
+def _compile_notice(controller: str) -> Iterator[None]:
+    """Print :data:`COMPILE_NOTICE` once if the NMPC's functions get compiled in the block."""
+    from truckcool.codegen import compile_notice
+
+    told = []
+
+    def tell(_name: str) -> None:
+        if not told:
+            told.append(True)
+            click.echo(COMPILE_NOTICE, err=True)
+
+    if controller != "nmpc":
+        yield
+        return
+    with compile_notice(tell):
+        yield
+
+
 def _forecast_table(kind: str | None, error: float | None) -> dict | None:
     """The ``[forecast]`` overrides of ``--forecast`` / ``--forecast-error``."""
     from truckcool.forecast import FORECAST_KINDS
@@ -101,7 +126,7 @@ def _forecast_table(kind: str | None, error: float | None) -> dict | None:
     return table or None
 
 
-@click.command()
+@click.command(short_help="One controller over one cycle at one ambient.")
 @click.option("--cycle", default="selv-like", show_default=True,
               help="Named cycle (selv-like, vecto-long-haul, vecto-regional-delivery, "
                    "vecto-urban-delivery) or a cycle file.")
@@ -188,11 +213,12 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
         def report(done, total):
             progress.update(task, completed=done, total=total)
 
-        case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir, config=run_config,
-                        duration_s=duration_s, keep_timeseries=True, progress=report,
-                        estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed,
-                        allow_implausible=force, dialect=dialect, mapping=mapping,
-                        weather=weather, disturbances=disturbances)
+        with _compile_notice(controller):
+            case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir, config=run_config,
+                            duration_s=duration_s, keep_timeseries=True, progress=report,
+                            estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed,
+                            allow_implausible=force, dialect=dialect, mapping=mapping,
+                            weather=weather, disturbances=disturbances)
     out.mkdir(parents=True, exist_ok=True)
     summary = {**case.summary, "provenance": RUN_JSON}
     written = ["timeseries.parquet", "summary.json", "t_cl1.png", "actuators.png",

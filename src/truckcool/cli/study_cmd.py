@@ -146,7 +146,7 @@ def _run(kind: str, scenarios, opts: dict, manifest_extra: dict | None = None) -
                                    f"(errors in {files.results_csv}); rerun to retry them")
 
 
-@click.command()
+@click.command(short_help="The paper's matrix: cycles x ambients x controllers.")
 @click.option("--cycles", multiple=True, metavar="NAMES",
               help=f"Cycles, comma-separated [default: {','.join(PAPER_CYCLES)}].")
 @click.option("--ambients", multiple=True, metavar="DEGC",
@@ -168,7 +168,7 @@ def compare(cycles, ambients, controllers, **opts):
          {"cycles": cycles, "ambients_c": ambients_c, "controllers": ctrls})
 
 
-@click.group()
+@click.group(short_help="NMPC design studies, robustness, reports.")
 def study() -> None:
     """NMPC design studies of the paper (Tables 6 and 7), robustness, and report rebuilding."""
 
