@@ -301,8 +301,7 @@ def iso_seconds(values: Sequence[str], on_error: Callable[[int, str], Exception]
         raise on_error(int(bad[0]), text.iloc[int(bad[0])])
     if stamps.dt.tz is not None:
         stamps = stamps.dt.tz_convert("UTC")
-    ns = stamps.astype("int64").to_numpy()
-    return (ns - ns[0]) / 1e9
+    return (stamps - stamps.iloc[0]).dt.total_seconds().to_numpy(float)
 
 
 def iso_error(path, name: str, line_of: Callable[[int], int | None]) -> Callable[[int, str], Exception]:
