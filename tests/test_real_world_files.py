@@ -210,3 +210,12 @@ def test_forecast_file_in_excel_dialect(tmp_path):
     p.write_bytes(pd.DataFrame(rows).to_csv(index=False, sep=";", decimal=",").encode("cp1252"))
     fc = FileForecast(p)
     np.testing.assert_allclose(fc._by_issue[1][2], [1.5, 2.5, 3.5, 0.25, 30.5])
+
+
+def test_component_map_names_every_missing_column(tmp_path):
+    from truckcool.vehicle.maps import read_loss_map
+
+    p = tmp_path / "loss.csv"
+    p.write_text("n_m_rpm,torque\n0,1\n100,2\n")
+    with pytest.raises(InputError, match=r"loss.csv:1: missing columns m_m_nm; p_loss_w"):
+        read_loss_map(p)

@@ -131,7 +131,8 @@ def _forecast_table(kind: str | None, error: float | None) -> dict | None:
               help="Named cycle (selv-like, vecto-long-haul, vecto-regional-delivery, "
                    "vecto-urban-delivery) or a cycle file.")
 @click.option("--ambient", "ambient_c", type=float, default=40.0, show_default=True,
-              help="Ambient temperature, degC.")
+              help="Ambient temperature, degC (constant; --weather or a t_amb_c column of the "
+                   "cycle file vary it over the run instead).")
 @click.option("--controller", type=click.Choice(CONTROLLER_KINDS), default="nmpc",
               show_default=True, help="Rule-based (Table 10), PI (Table 11) or NMPC "
               "(Eqs. 35-36; its solver is compiled on first use, ~20 s, then cached).")

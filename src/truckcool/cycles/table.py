@@ -27,6 +27,7 @@ from truckcool.tabular import (
     is_time_column,
     iso_error,
     iso_seconds,
+    missing_message,
     read_text,
     sniff_dialect,
     split_fields,
@@ -181,6 +182,17 @@ def pick_column(table: Table, aliases: tuple[str, ...], what: str) -> np.ndarray
     raise InputError(f"missing column {what} (expected one of: {', '.join(aliases)}; found: "
                      f"{', '.join(table.header)}){table.hint}", path=table.path,
                      line=table.header_line)
+
+
+def pick_columns(table: Table, names: tuple[str, ...]) -> tuple[np.ndarray, ...]:
+    """The columns ``names`` (exact names, case-insensitive); every missing one named in one
+    message."""
+    lower = {h.lower() for h in table.header}
+    missing = [n for n in names if n.lower() not in lower]
+    if missing:
+        raise InputError(missing_message(missing, table.header) + table.hint, path=table.path,
+                         line=table.header_line)
+    return tuple(pick_column(table, (n,), n) for n in names)
 
 
 def has_column(table: Table, aliases: tuple[str, ...]) -> bool:

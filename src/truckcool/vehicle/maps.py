@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 # the strict table reader is the cycles package's (the layer below the vehicle: a legal import)
-from truckcool.cycles.table import Table, first_bad, pick_column, read_table
+from truckcool.cycles.table import Table, first_bad, pick_columns, read_table
 from truckcool.errors import InputError
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
@@ -76,9 +76,7 @@ class LossMap:
 def read_loss_map(path: str | Path) -> LossMap:
     """Read and validate a loss map file (see module docstring)."""
     t = read_table(path)
-    n = pick_column(t, ("n_m_rpm",), "n_m_rpm")
-    m = pick_column(t, ("m_m_nm",), "m_m_nm")
-    loss = pick_column(t, ("p_loss_w",), "p_loss_w")
+    n, m, loss = pick_columns(t, ("n_m_rpm", "m_m_nm", "p_loss_w"))
     _check(t, loss < 0, "negative loss: efficiency > 1")
     _check(t, n < 0, "negative speed on the speed axis")
     dn = np.diff(n)
@@ -130,9 +128,7 @@ class TorqueLimits:
 def read_torque_limits(path: str | Path) -> TorqueLimits:
     """Read and validate a torque-limit file (``n_m_rpm,m_max_nm,m_min_nm``)."""
     t = read_table(path)
-    n = pick_column(t, ("n_m_rpm",), "n_m_rpm")
-    hi = pick_column(t, ("m_max_nm",), "m_max_nm")
-    lo = pick_column(t, ("m_min_nm",), "m_min_nm")
+    n, hi, lo = pick_columns(t, ("n_m_rpm", "m_max_nm", "m_min_nm"))
     _check(t, np.concatenate([[False], np.diff(n) <= 0]), "non-monotonic speed axis")
     _check(t, hi < 0, "negative drive limit m_max_nm")
     _check(t, lo > 0, "positive recuperation limit m_min_nm (must be <= 0)")
@@ -155,8 +151,7 @@ class FcAuxHeat:
 def read_fc_aux_heat(path: str | Path) -> FcAuxHeat:
     """Read and validate a fuel-cell auxiliary heat curve (``p_fc_net_w,q_aux_heat_w``)."""
     t = read_table(path)
-    p = pick_column(t, ("p_fc_net_w",), "p_fc_net_w")
-    q = pick_column(t, ("q_aux_heat_w",), "q_aux_heat_w")
+    p, q = pick_columns(t, ("p_fc_net_w", "q_aux_heat_w"))
     _check(t, np.concatenate([[False], np.diff(p) <= 0]), "non-monotonic power axis")
     _check(t, p < 0, "negative fuel-cell power")
     _check(t, q < 0, "negative heat")
