@@ -173,3 +173,20 @@ def test_bad_disturbance_files_are_one_line_errors(tmp_path, capsys, frame_edit,
     assert main(["simulate", "--disturbances", str(tmp_path / "nope.parquet"), "--out",
                  str(out)]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+def test_disturbances_excludes_cycle_options(tmp_path, capsys, cycle_file):
+    t = np.arange(10.0)
+    p = tmp_path / "log.csv"
+    pd.DataFrame({"t_s": t, "q_loss_m_w": 3000.0, "q_loss_aux_w": 1.5e4, "v_kmh": 40.0,
+                  "mdot_oil_kg_s": 0.3}).to_csv(p, index=False)
+    assert main(["simulate", "--disturbances", str(p), "--cycle", str(cycle_file), "--out",
+                 str(tmp_path / "o")]) == 2
+    assert "not to --disturbances" in capsys.readouterr().err
+    # no t_amb_c in the log: the ambient must be given, and then fills the column
+    assert main(["simulate", "--disturbances", str(p), "--controller", "rb", "--out",
+                 str(tmp_path / "o")]) == 2
+    assert "no t_amb_c column" in capsys.readouterr().err
+    assert main(["simulate", "--disturbances", str(p), "--ambient", "12", "--controller", "rb",
+                 "--out", str(tmp_path / "o"), "--no-html"]) == 0
+    assert (pd.read_parquet(tmp_path / "o" / "timeseries.parquet")["t_amb_c"] == 12).all()

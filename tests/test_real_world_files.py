@@ -219,3 +219,12 @@ def test_component_map_names_every_missing_column(tmp_path):
     p.write_text("n_m_rpm,torque\n0,1\n100,2\n")
     with pytest.raises(InputError, match=r"loss.csv:1: missing columns m_m_nm; p_loss_w"):
         read_loss_map(p)
+
+
+def test_rows_in_another_dialect_than_the_header_are_named(tmp_path):
+    p = tmp_path / "mixed.csv"
+    p.write_text("s_m,v_kmh,grade_pct,stop_s\n0;0;0;5\n100;50,5;1,25;0\n2500;80;0;0\n")
+    with pytest.raises(InputError) as err:
+        read_cycle_file(p)
+    assert ("looks like semicolon-separated with decimal commas: pass --sep ';' --decimal ','"
+            in str(err.value))

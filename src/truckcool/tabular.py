@@ -263,15 +263,24 @@ def sniff_dialect(text: str, given: Dialect | None = None, encoding: str = "utf-
 
 def dialect_hint(text: str, used: Dialect) -> str:
     """``"; looks like ...: pass --sep ';' --decimal ','"`` when the data seem written in
-    another dialect than ``used``, else ``""`` (appended to a parse error)."""
+    another dialect than ``used``, else ``""`` (appended to a parse error).
+
+    The data lines count too: a header written with commas above rows separated by
+    semicolons (hand-edited Excel exports) is recognised by its rows.
+    """
     likely = sniff_dialect(text, encoding=used.encoding or "utf-8")
+    _, data = _header_and_data(text)
+    for sep in (";", "\t"):
+        if sep != used.sep and data and all(sep in line for line in data):
+            likely = sniff_dialect(text, Dialect(sep=sep), used.encoding or "utf-8")
+            break
     if (likely.sep, likely.decimal) == (used.sep, used.decimal):
         return ""
     what = f"{_SEP_NAMES[likely.sep]}-separated" + (" with decimal commas"
-                                                       if likely.decimal == "," else "")
-    flags = f"--sep {_SEP_FLAG[likely.sep]}" + (f" --decimal '{likely.decimal}'"
-                                               if likely.decimal != used.decimal else "")
-    return f"; looks like {what}: pass {flags}"
+                                                     if likely.decimal == "," else "")
+    flags = (f"--sep {_SEP_FLAG[likely.sep]}" if likely.sep != used.sep else "") + (
+        f" --decimal '{likely.decimal}'" if likely.decimal != used.decimal else "")
+    return f"; looks like {what}: pass {flags.strip()}"
 
 
 def split_fields(line: str, dialect: Dialect) -> list[str]:

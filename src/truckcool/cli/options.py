@@ -78,11 +78,11 @@ def reading(sep=None, decimal=None, encoding=None, maps=()):
     return Dialect.from_options(sep, decimal, encoding), mapping
 
 
-def ambient_given() -> bool:
-    """Whether ``--ambient`` was given on the command line (or by its environment variable),
-    not taken from its default."""
+def given(param: str = "ambient_c") -> bool:
+    """Whether the option ``param`` (its Python name) was given on the command line (or by
+    its environment variable), not taken from its default."""
     from click.core import ParameterSource
 
     ctx = click.get_current_context()
-    return ctx.get_parameter_source("ambient_c") in (ParameterSource.COMMANDLINE,
-                                                     ParameterSource.ENVIRONMENT)
+    return ctx.get_parameter_source(param) in (ParameterSource.COMMANDLINE,
+                                               ParameterSource.ENVIRONMENT)

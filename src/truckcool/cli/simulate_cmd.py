@@ -14,10 +14,10 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from truckcool.cli.options import (
-    ambient_given,
     cycle_map_option,
     dialect_options,
     force_option,
+    given,
     reading,
     weather_option,
 )
@@ -188,13 +188,14 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
     --ambient); --disturbances FILE runs on logged disturbances instead of a cycle.
     """
     dialect, mapping = reading(sep, decimal, encoding, maps)
-    if not ambient_given() and (weather is not None or disturbances is not None):
+    if not given("ambient_c") and (weather is not None or disturbances is not None):
         ambient_c = None  # the file's ambient (the default applies to a cycle only)
     elif weather is not None:
         raise InputError("give --ambient (constant) or --weather (varying), not both")
     if disturbances is not None:
-        if weather is not None or maps:
-            raise InputError("--weather and --map apply to cycle files, not to --disturbances")
+        if weather is not None or maps or given("cycle"):
+            raise InputError("--cycle, --weather and --map apply to cycles, not to "
+                             "--disturbances (a logged run has its own)")
         cycle = str(disturbances)
     name = Path(cycle).stem if (os.sep in cycle or disturbances is not None
                                 or cycle.endswith((".vdri", ".csv"))) else cycle
