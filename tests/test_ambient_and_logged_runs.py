@@ -190,3 +190,12 @@ def test_disturbances_excludes_cycle_options(tmp_path, capsys, cycle_file):
     assert main(["simulate", "--disturbances", str(p), "--ambient", "12", "--controller", "rb",
                  "--out", str(tmp_path / "o"), "--no-html"]) == 0
     assert (pd.read_parquet(tmp_path / "o" / "timeseries.parquet")["t_amb_c"] == 12).all()
+
+
+def test_weather_must_cover_only_the_simulated_part(tmp_path, cycle_file):
+    w = tmp_path / "w.csv"
+    w.write_text("t_s,t_amb_c\n0,20\n60,26\n")
+    case = run_case(str(cycle_file), None, "rb", weather=w, duration_s=50, keep_timeseries=True)
+    np.testing.assert_allclose(case.timeseries["t_amb_c"], 20 + 0.1 * case.timeseries["t_s"])
+    with pytest.raises(InputError, match="extend the file over the whole run"):
+        run_case(str(cycle_file), None, "rb", weather=w, duration_s=100)

@@ -34,22 +34,26 @@ class AmbientProfile:
     t_amb_c: np.ndarray
     source: str = ""
 
-    def at(self, t_s: np.ndarray, s_m: np.ndarray) -> np.ndarray:
+    def at(self, t_s: np.ndarray, s_m: np.ndarray, n_used: int | None = None) -> np.ndarray:
         """The ambient, degC, at the samples of a run (their time and distance).
+
+        ``n_used``: only the first samples are simulated (``--duration``), so only they must
+        lie within the profile; later ones hold its last value.
 
         Raises
         ------
         InputError
-            If the run reaches beyond the profile's first or last point.
+            If the (used part of the) run reaches beyond the profile's first or last point.
         """
-        x = np.asarray(t_s if self.axis == "t" else s_m, float)
+        full = np.asarray(t_s if self.axis == "t" else s_m, float)
+        x = full[:n_used]
         unit = "s" if self.axis == "t" else "m"
         tol = 1.0 if self.axis == "t" else 1e-6 * max(1.0, float(np.max(np.abs(x))))
         if x.size and (x[0] < self.x[0] - tol or x[-1] > self.x[-1] + tol):
             raise InputError(f"the ambient {AXES[self.axis]} axis covers {self.x[0]:g}.."
                              f"{self.x[-1]:g} {unit}, the run {x[0]:g}..{x[-1]:g} {unit}; "
                              f"extend the file over the whole run", path=self.source)
-        return np.interp(x, self.x, self.t_amb_c)
+        return np.interp(full, self.x, self.t_amb_c)
 
 
 def read_weather(path: str | Path, dialect: Dialect | None = None) -> AmbientProfile:

@@ -165,7 +165,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
 
             weather = read_weather(weather, dialect)
         dist = build_disturbances(cyc, ambient_c, vehicle_params=config.vehicle,
-                                  weather=weather)
+                                  weather=weather, duration_s=duration_s)
     elif isinstance(disturbances, pd.DataFrame):
         dist = disturbances
     else:

@@ -57,7 +57,8 @@ class ComponentData:
 def build_disturbances(cycle: str | Cycle, ambient_c: float | None, *, cycles_dir=None,
                        vehicle_params: VehicleParams | None = None,
                        components: ComponentData | None = None,
-                       weather: AmbientProfile | None = None) -> pd.DataFrame:
+                       weather: AmbientProfile | None = None,
+                       duration_s: float | None = None) -> pd.DataFrame:
     """The 1 Hz disturbances (and their causes) of a cycle at an ambient temperature.
 
     Parameters
@@ -78,6 +79,9 @@ def build_disturbances(cycle: str | Cycle, ambient_c: float | None, *, cycles_di
         Ambient over time or distance (:func:`truckcool.cycles.weather.read_weather`),
         interpolated onto the samples; a cycle with its own ``t_amb_c`` column is refused with
         it (which one would be meant?).
+    duration_s : float, optional
+        Only the first seconds will be simulated: a varying ambient must cover those only
+        (the frame itself is not cut).
 
     Returns
     -------
@@ -99,7 +103,9 @@ def build_disturbances(cycle: str | Cycle, ambient_c: float | None, *, cycles_di
                          f"{weather.source} is given: drop one", path=cyc.source or cyc.name)
     profile = weather or own
     if profile is not None:
-        t_amb = profile.at(trace.t_s, trace.s_m)
+        used = None if duration_s is None else int(np.searchsorted(trace.t_s, duration_s,
+                                                                      side="right"))
+        t_amb = profile.at(trace.t_s, trace.s_m, used)
     elif ambient_c is None:
         raise InputError("no ambient temperature: give --ambient, a weather file or a cycle "
                          "with a t_amb_c column", path=cyc.source or cyc.name)
