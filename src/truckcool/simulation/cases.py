@@ -91,8 +91,10 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
     ----------
     cycle : str
         A named cycle (``selv-like``, ``vecto-long-haul``, ...) or a path to a cycle file.
-    ambient_c : float
-        Constant ambient temperature, degC, within :data:`truckcool.params.AMBIENT_RANGE_C`.
+    ambient_c : float or None
+        Constant ambient temperature, degC, within :data:`truckcool.params.AMBIENT_RANGE_C`;
+        None with ``weather`` or ``disturbances`` (their own ambient). A cycle file with a
+        ``t_amb_c`` column uses that column instead.
     controller : {"rb", "pi", "pi-tuned", "nmpc"}
     cycles_dir : path, optional
         Folder of the VECTO cycles (else ``TRUCKCOOL_CYCLES_DIR``).
