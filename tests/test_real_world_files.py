@@ -228,3 +228,13 @@ def test_rows_in_another_dialect_than_the_header_are_named(tmp_path):
         read_cycle_file(p)
     assert ("looks like semicolon-separated with decimal commas: pass --sep ';' --decimal ','"
             in str(err.value))
+
+
+def test_identify_takes_the_dialect_options(tmp_path, capsys, campaign_frame):
+    p = tmp_path / "excel.csv"
+    p.write_bytes(campaign_frame.to_csv(index=False, sep=";", decimal=",").encode("cp1252"))
+    assert main(["identify", "--data", str(p), "--sep", ",", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "pass --sep ';' --decimal ','" in err, err
+    assert main(["identify", "--data", str(p), "--sep", "|", "--out", str(tmp_path / "o")]) == 2
+    assert "--sep '|': choose one of" in capsys.readouterr().err
