@@ -29,10 +29,13 @@ from hypothesis.control import currently_in_test_context
 from truckcool.cli.main import main
 from truckcool.cycles import load_cycle, read_cycle_file
 from truckcool.cycles.selv import selv_like_cycle
+from truckcool.cycles.weather import read_weather
 from truckcool.errors import InputError
+from truckcool.forecast import FileForecast
 from truckcool.identification import BenchSettings, SensorNoise, read_campaign, run_bench
 from truckcool.params import Params, load_params, params_to_toml
 from truckcool.simulation.cases import load_run_config
+from truckcool.simulation.disturbance_file import read_disturbances
 from truckcool.vehicle import drive
 from truckcool.vehicle.disturbances import ComponentData
 from truckcool.vehicle.maps import (
@@ -542,6 +545,27 @@ def test_campaign_corrupted_parquet(scratch, bench_frame, flips, cut):
     outcome(read_campaign, put(scratch, bytes(data), ".parquet"))
 
 
+# --- weather, disturbance and forecast files (truckcool.tabular) ---------------------------
+
+TABULAR_READERS = {"weather": read_weather,
+                   "disturbances": lambda p: read_disturbances(p, None),
+                   "forecast": FileForecast}
+TABULAR_COLUMNS = ("t_s", "s_m", "t_amb_c", "t_amb_k", "lead_s", "q_loss_m_w", "q_loss_aux_kw",
+                   "v_kmh", "v_m_s", "mdot_oil_kg_s", "time")
+
+
+@FUZZ
+@given(data=st.binary(max_size=2000), kind=st.sampled_from(sorted(TABULAR_READERS)))
+def test_tabular_random_bytes(scratch, data, kind):
+    outcome(TABULAR_READERS[kind], put(scratch, data, ".csv"))
+
+
+@FUZZ
+@given(text=table_text(TABULAR_COLUMNS), kind=st.sampled_from(sorted(TABULAR_READERS)))
+def test_tabular_random_tables(scratch, text, kind):
+    outcome(TABULAR_READERS[kind], put(scratch, text, ".csv"))
+
+
 # --- every reader on degenerate paths ------------------------------------------------------
 
 READERS = {
@@ -551,6 +575,8 @@ READERS = {
     "ComponentData.load": lambda p: ComponentData.load(motor_loss=p),
     "load_run_config": load_run_config, "load_params": load_params,
     "read_campaign": read_campaign,
+    "read_weather": read_weather, "read_disturbances": lambda p: read_disturbances(p, 30.0),
+    "FileForecast": FileForecast,
 }
 
 

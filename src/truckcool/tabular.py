@@ -304,6 +304,8 @@ def iso_seconds(values: Sequence[str], on_error: Callable[[int, str], Exception]
     ``on_error(row, text)`` makes the exception raised for the first field that is not one.
     """
     text = pd.Series([str(v).strip() for v in values], dtype=object)
+    if text.empty:
+        return np.zeros(0)
     stamps = pd.to_datetime(text, format="ISO8601", errors="coerce")
     bad = np.flatnonzero(stamps.isna().to_numpy())
     if bad.size:
