@@ -238,3 +238,9 @@ def test_identify_takes_the_dialect_options(tmp_path, capsys, campaign_frame):
     assert err.count("\n") == 1 and "pass --sep ';' --decimal ','" in err, err
     assert main(["identify", "--data", str(p), "--sep", "|", "--out", str(tmp_path / "o")]) == 2
     assert "--sep '|': choose one of" in capsys.readouterr().err
+
+
+def test_excel_unicode_text_utf16_tab_separated(tmp_path, reference_cycle):
+    p = tmp_path / "unicode.txt"
+    p.write_bytes(_cycle_text("\t", ",").encode("utf-16"))  # with its byte-order mark
+    _same_cycle(read_cycle_file(p), reference_cycle)

@@ -11,7 +11,7 @@ Dialect
 -------
 Encoding, separator and decimal mark are detected unless given (:class:`Dialect`, CLI
 ``--encoding``, ``--sep``, ``--decimal``): the text is UTF-8 (with or without a byte-order
-mark), else Windows-1252 (German Excel's "CSV (Trennzeichen-getrennt)": a ``°`` is byte 0xB0),
+mark; UTF-16 with one, Excel's "Unicode Text"), else Windows-1252 (German Excel's "CSV (Trennzeichen-getrennt)": a ``°`` is byte 0xB0),
 else Latin-1; the separator is the one of ``,`` ``;`` tab that the header line holds most
 often; the decimal mark is ``,`` when the separator is not ``,`` and the numbers look like
 ``1,5``. A parse that fails names the dialect the file seems to have (:func:`dialect_hint`).
@@ -220,8 +220,14 @@ def read_text(path: str | Path, encoding: str | None = None) -> tuple[str, str]:
     except OSError as err:  # permissions, a device, ...
         raise InputError(f"cannot read the file ({err.strerror or type(err).__name__})",
                          path=path) from None
+    if encoding is None and data[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        try:  # Excel's "Unicode Text" (UTF-16 with a byte-order mark, tab-separated)
+            return data.decode("utf-16"), "utf-16"
+        except UnicodeDecodeError as err:
+            raise InputError(f"not a UTF-16 text file ({err.reason})", path=path) from None
     if b"\x00" in data:
-        raise InputError("not a text file (it holds NUL bytes)", path=path)
+        raise InputError("not a text file (it holds NUL bytes; UTF-16 without a byte-order "
+                         "mark? save as CSV UTF-8 or pass --encoding utf-16)", path=path)
     if encoding is not None:
         try:
             return data.decode("utf-8-sig" if encoding.lower().replace("_", "-") == "utf-8"
