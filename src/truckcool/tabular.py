@@ -10,11 +10,12 @@ files (:mod:`truckcool.cycles.weather`), bench campaigns
 Dialect
 -------
 Encoding, separator and decimal mark are detected unless given (:class:`Dialect`, CLI
-``--encoding``, ``--sep``, ``--decimal``): the text is UTF-8 (with or without a byte-order
-mark; UTF-16 with one, Excel's "Unicode Text"), else Windows-1252 (German Excel's "CSV (Trennzeichen-getrennt)": a ``°`` is byte 0xB0),
-else Latin-1; the separator is the one of ``,`` ``;`` tab that the header line holds most
-often; the decimal mark is ``,`` when the separator is not ``,`` and the numbers look like
-``1,5``. A parse that fails names the dialect the file seems to have (:func:`dialect_hint`).
+``--encoding``, ``--sep``, ``--decimal``): the text is UTF-8 (with or without a byte-order mark;
+UTF-16 with one, Excel's "Unicode Text"), else Windows-1252 (German Excel's "CSV
+(Trennzeichen-getrennt)": a ``°`` is byte 0xB0), else Latin-1; the separator is the one of ``,``
+``;`` tab that the header line holds most often; the decimal mark is ``,`` when the separator is
+not ``,`` and the numbers look like ``1,5``. A parse that fails names the dialect the file seems
+to have (:func:`dialect_hint`).
 
 Time
 ----
@@ -321,7 +322,8 @@ def iso_seconds(values: Sequence[str], on_error: Callable[[int, str], Exception]
     return (stamps - stamps.iloc[0]).dt.total_seconds().to_numpy(float)
 
 
-def iso_error(path, name: str, line_of: Callable[[int], int | None]) -> Callable[[int, str], Exception]:
+def iso_error(path, name: str,
+              line_of: Callable[[int], int | None]) -> Callable[[int, str], Exception]:
     """The ``on_error`` of :func:`iso_seconds` for column ``name`` of file ``path``."""
     def make(row: int, text: str) -> Exception:
         return InputError(f"column '{name}': '{text}' is not an ISO 8601 date-time "

@@ -29,7 +29,8 @@ from truckcool.provenance import (
     write_run_json,
 )
 
-SIMULATE_FILES = ("timeseries.parquet", "timeseries.csv", "estimates.parquet", "summary.json", "run.json",
+SIMULATE_FILES = ("timeseries.parquet", "timeseries.csv", "estimates.parquet", "summary.json",
+                  "run.json",
                   "t_cl1.png", "actuators.png", "cooling_power.png", "report.html")
 """Every file ``simulate`` may write; a replaced folder loses those the new run does not."""
 

@@ -10,11 +10,12 @@ the ambient over the run. Separator, decimal mark and encoding are detected (Ger
 ``;``, ``1,5``, cp1252) or given (:class:`~truckcool.tabular.Dialect`).
 
 Validation (one-line :class:`~truckcool.errors.InputError` naming file and line): missing
-columns (all named at once), text in a number field, NaN, decreasing distance or time, negative distance, time,
-speed or stop time, grade beyond +-30 %, a speed above :data:`V_MAX_KMH`, a cycle longer than
-:data:`CYCLE_MAX_DISTANCE_M` / :data:`CYCLE_MAX_DURATION_S`, empty file. Plausibility
-warnings (:func:`check_plausible`), refused unless ``allow_implausible=True`` (CLI
-``--force``): speeds that look like m/s under a km/h header.
+columns (all named at once), text in a number field, NaN, decreasing distance or time, negative
+distance, time, speed or stop time, an ambient outside -40..60 degC, grade beyond +-30 %, a
+speed above :data:`V_MAX_KMH`, a cycle longer than :data:`CYCLE_MAX_DISTANCE_M` /
+:data:`CYCLE_MAX_DURATION_S`, empty file. Plausibility warnings (:func:`check_plausible`),
+refused unless ``allow_implausible=True`` (CLI ``--force``): speeds that look like m/s under a
+km/h header.
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """Strict reading of small numeric text tables (cycle files, weather files, map files).
 
 Decoding, the CSV dialect (separator, decimal mark) and ISO timestamps are those of
-:mod:`truckcool.tabular`. Every problem is a one-line :class:`~truckcool.errors.InputError` naming the file, the line and
-what is wrong: an unreadable file, an empty file, a missing or repeated column, text in a number
-field, NaN or infinity.
+:mod:`truckcool.tabular`. Every problem is a one-line :class:`~truckcool.errors.InputError`
+naming the file, the line and what is wrong: an unreadable file, an empty file, a missing or
+repeated column, text in a number field, NaN or infinity.
 Tolerates a byte-order mark, spaces around fields, blank lines, ``#`` comment lines and a
 unit line whose first field starts with ``c`` (VECTO style, e.g. ``c [m],[km/h],[%],[s]``) or
 with ``[``.

@@ -2,14 +2,14 @@
 
 A disturbance file has the columns ``truckcool disturbances`` writes (Parquet or CSV): ``t_s``
 at 1 Hz from 0 and the five measured disturbances of Eq. 31, ``q_loss_m_w`` (per motor, W),
-``q_loss_aux_w`` (W), ``v_kmh``, ``mdot_oil_kg_s`` and ``t_amb_c`` (degC; optional: a
-constant ``--ambient`` fills it). ``s_m`` (distance, m) is optional and, when present, gives
-the distance-based figures (e_CS); without it the distance is the integral of ``v_kmh``. Any
-other column is kept (numbers where it holds only numbers; the route forecast, for instance, needs ``grade_pct``, ``gear`` and
-``soc``, which the file has when ``truckcool disturbances`` wrote it). Columns may carry any
-unit suffix of :mod:`truckcool.tabular` (``q_loss_aux_kw``, ``t_amb_k``, ``v_m_s``), a
-``time``/``timestamp`` column of ISO date-times gives ``t_s``, and the CSV dialect (``;``,
-decimal commas, cp1252) is detected or given.
+``q_loss_aux_w`` (W), ``v_kmh``, ``mdot_oil_kg_s`` and ``t_amb_c`` (degC; optional: a constant
+``--ambient`` fills it). ``s_m`` (distance, m) is optional and, when present, gives the
+distance-based figures (e_CS); without it the distance is the integral of ``v_kmh``. Any other
+column is kept (numbers where it holds only numbers; the route forecast, for instance, needs
+``grade_pct``, ``gear`` and ``soc``, which the file has when ``truckcool disturbances`` wrote
+it). Columns may carry any unit suffix of :mod:`truckcool.tabular` (``q_loss_aux_kw``,
+``t_amb_k``, ``v_m_s``), a ``time``/``timestamp`` column of ISO date-times gives ``t_s``, and
+the CSV dialect (``;``, decimal commas, cp1252) is detected or given.
 """
 
 from __future__ import annotations
