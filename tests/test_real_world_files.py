@@ -11,7 +11,7 @@ from truckcool.cli.main import main
 from truckcool.cycles import read_cycle_file
 from truckcool.errors import InputError
 from truckcool.forecast import FileForecast
-from truckcool.identification import read_campaign
+from truckcool.identification import parse_mapping, read_campaign
 from truckcool.simulation.disturbance_file import read_disturbances
 from truckcool.tabular import Dialect, parse_column_name, sniff_dialect, to_canonical
 
@@ -244,3 +244,13 @@ def test_excel_unicode_text_utf16_tab_separated(tmp_path, reference_cycle):
     p = tmp_path / "unicode.txt"
     p.write_bytes(_cycle_text("\t", ",").encode("utf-16"))  # with its byte-order mark
     _same_cycle(read_cycle_file(p), reference_cycle)
+
+
+def test_a_mapped_timestamp_column(tmp_path, campaign_frame):
+    stamps = pd.Timestamp("2026-03-02T09:00:00") + pd.to_timedelta(campaign_frame["t_s"], "s")
+    f = campaign_frame.drop(columns=["t_s"]).assign(
+        Zeitstempel=stamps.dt.strftime("%Y-%m-%d %H:%M:%S"))
+    p = tmp_path / "zeit.csv"
+    f.to_csv(p, index=False, sep=";", decimal=",")
+    c = read_campaign(p, parse_mapping(["Zeitstempel=time"]))
+    np.testing.assert_array_equal(c.t_s, campaign_frame["t_s"])

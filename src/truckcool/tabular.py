@@ -357,8 +357,12 @@ class Frame:
         return self.first_line + row if self.first_line else None
 
 
-def read_frame(path: str | Path, dialect: Dialect | None = None) -> Frame:
+def read_frame(path: str | Path, dialect: Dialect | None = None,
+               mapping: dict[str, str] | None = None) -> Frame:
     """Read a CSV or Parquet table with a header line; CSV cells as text (see the module doc).
+
+    ``mapping`` renames columns first (:func:`apply_mapping`), so a mapped ``time`` column is
+    read as ISO date-times too.
 
     Leading ``#`` lines of a CSV are comments. A ``time``/``timestamp`` column of ISO
     date-times becomes ``t_s`` (seconds from the first row). Parquet columns keep their types.
@@ -398,6 +402,7 @@ def read_frame(path: str | Path, dialect: Dialect | None = None) -> Frame:
         if used.decimal == ",":
             data = data.apply(lambda col: col.str.replace(",", ".", regex=False))
         frame = Frame(path, data, n_comment + 2, used, hint)
+    frame.data.columns = apply_mapping(list(map(str, frame.data.columns)), mapping, path)
     times = [c for c in frame.data.columns if is_time_column(str(c))]
     if times and "t_s" not in frame.data.columns:
         col = times[0]

@@ -28,7 +28,7 @@ from truckcool.cycles.model import Cycle
 from truckcool.cycles.table import Table, first_bad, read_table
 from truckcool.errors import InputError
 from truckcool.params import check_ambient_series
-from truckcool.tabular import Dialect, missing_message, to_canonical, units_of
+from truckcool.tabular import TIME_COLUMNS, Dialect, missing_message, to_canonical, units_of
 
 GRADE_LIMIT_PCT = 30.0
 """Steepest grade accepted, %: beyond any road a 40 t truck drives (VECTO's own data stay
@@ -247,9 +247,10 @@ def read_cycle_file(path: str | Path, name: str | None = None, *,
 
 def check_mapping(mapping: dict[str, str], source: str) -> None:
     """Refuse a ``--map`` target that is not a cycle column (see :data:`COLUMNS`)."""
-    valid = {a.lower() for key in COLUMNS for a in aliases(key)}
+    valid = {a.lower() for key in COLUMNS for a in aliases(key)} | set(TIME_COLUMNS)
     for src, dst in mapping.items():
         if dst.lower() not in valid:
             raise InputError(f"mapping '{src}={dst}': '{dst}' is not a cycle column; use "
-                             f"s_m, t_s, v_kmh, v_m_s, grade_pct, stop_s or t_amb_c (any unit "
-                             f"suffix of truckcool.tabular)", path=source)
+                             f"s_m, t_s, v_kmh, v_m_s, grade_pct, stop_s, t_amb_c (any unit "
+                             f"suffix of truckcool.tabular) or time (ISO date-times)",
+                             path=source)

@@ -157,7 +157,8 @@ def parse_column_name(name: str) -> tuple[str, str] | None:
 
 def check_mapping(mapping: dict[str, str], source: str) -> None:
     """Refuse a mapping target that is not a campaign column (``quantity_unit``)."""
-    tabular.check_mapping_targets(mapping, source, _QUANTITIES, what="campaign column")
+    tabular.check_mapping_targets(mapping, source, _QUANTITIES, extra=tabular.TIME_COLUMNS,
+                                  what="campaign column")
 
 
 def parse_mapping(items: list[str] | tuple[str, ...], source: str = "--map") -> dict[str, str]:
@@ -199,8 +200,7 @@ def read_campaign(path: str | Path, mapping: dict[str, str] | None = None, *,
     path = Path(path)
     if path.is_dir() and path.suffix.lower() not in tabular.PARQUET_SUFFIXES:
         raise InputError("is a folder, not a file", path=path)  # a Parquet dataset folder is ok
-    frame = tabular.read_frame(path, dialect)
-    frame.data.columns = tabular.apply_mapping(list(map(str, frame.data.columns)), mapping, path)
+    frame = tabular.read_frame(path, dialect, mapping)
     raw = frame.data
     header_line = frame.first_line - 1 if frame.first_line else None
     found: dict[str, tuple[str, str]] = {}
