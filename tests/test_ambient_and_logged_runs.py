@@ -199,3 +199,18 @@ def test_weather_must_cover_only_the_simulated_part(tmp_path, cycle_file):
     np.testing.assert_allclose(case.timeseries["t_amb_c"], 20 + 0.1 * case.timeseries["t_s"])
     with pytest.raises(InputError, match="extend the file over the whole run"):
         run_case(str(cycle_file), None, "rb", weather=w, duration_s=100)
+
+
+def test_simulate_cli_cycle_with_its_own_ambient(tmp_path, capsys):
+    p = tmp_path / "warming.csv"
+    p.write_text("s_m,v_kmh,grade_pct,stop_s,t_amb_c\n0,0,0,5,10\n10,60,0.5,0,10\n"
+                 "3000,0,0,0,40\n")
+    assert main(["simulate", "--cycle", str(p), "--controller", "rb", "--ambient", "30",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "own t_amb_c column: drop --ambient" in capsys.readouterr().err
+    assert main(["simulate", "--cycle", str(p), "--controller", "rb", "--no-html",
+                 "--json", "--out", str(tmp_path / "o")]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    ts = pd.read_parquet(tmp_path / "o" / "timeseries.parquet")
+    assert ts["t_amb_c"].iloc[0] == 10 and ts["t_amb_c"].max() > 39
+    assert summary["ambient_c"] == pytest.approx(ts["t_amb_c"].mean())

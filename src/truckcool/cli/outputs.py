@@ -104,7 +104,7 @@ def prepare_simulate(cycle: str, name: str, ambient_c: float, controller: str, c
         estimator = options.get("estimator", "none")
         amb = (f"{ambient_c:g}C" if ambient_c is not None
                else f"weather-{Path(options['weather']).stem}" if options.get("weather")
-               else "logged")
+               else "logged" if options.get("disturbances") else "tamb")
         base = f"{name}-{amb}-{controller}" + (f"-{estimator}" if estimator != "none" else "")
         default = simulate_identity(cycle, ambient_c, controller, RunConfig(),
                                     cycles_dir=options.get("cycles_dir"),

@@ -107,6 +107,18 @@ def _compile_notice(controller: str) -> Iterator[None]:
         yield
 
 
+def _has_ambient_column(cycle: str, dialect, mapping) -> bool:
+    """Whether ``cycle`` is a cycle file with its own ambient column (``t_amb_c``)."""
+    from truckcool.cycles.readers import aliases
+    from truckcool.cycles.table import read_table
+
+    path = Path(cycle).expanduser()
+    if not path.is_file():
+        return False
+    wanted = {a.lower() for a in aliases("ambient")}
+    return any(h.lower() in wanted for h in read_table(path, dialect, mapping).header)
+
+
 def _forecast_table(kind: str | None, error: float | None) -> dict | None:
     """The ``[forecast]`` overrides of ``--forecast`` / ``--forecast-error``."""
     from truckcool.forecast import FORECAST_KINDS
@@ -184,14 +196,19 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
     The default --out is out/<cycle>-<ambient>C-<controller>, with a short hash of the
     configuration appended when the run differs from the default one (see run.json). A folder
     made with another configuration is refused unless --overwrite. The ambient varies over the
-    run with --weather FILE or a t_amb_c column in the cycle file (which takes precedence over
+    run with --weather FILE or a t_amb_c column in the cycle file (either instead of
     --ambient); --disturbances FILE runs on logged disturbances instead of a cycle.
     """
     dialect, mapping = reading(sep, decimal, encoding, maps)
-    if not given("ambient_c") and (weather is not None or disturbances is not None):
-        ambient_c = None  # the file's ambient (the default applies to a cycle only)
+    own_ambient = disturbances is None and _has_ambient_column(cycle, dialect, mapping)
+    if not given("ambient_c") and (weather is not None or disturbances is not None
+                                   or own_ambient):
+        ambient_c = None  # the file's ambient (the default applies to a constant one only)
     elif weather is not None:
         raise InputError("give --ambient (constant) or --weather (varying), not both")
+    elif own_ambient:
+        raise InputError("the cycle file has its own t_amb_c column: drop --ambient",
+                         path=cycle)
     if disturbances is not None:
         if weather is not None or maps or given("cycle"):
             raise InputError("--cycle, --weather and --map apply to cycles, not to "

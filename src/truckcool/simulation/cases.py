@@ -141,7 +141,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         (which may then be None).
     """
     t0 = time.perf_counter()
-    if ambient_c is not None or (disturbances is None and weather is None):
+    if ambient_c is not None:  # else the weather, the cycle's or the disturbance file's own
         ambient_c = check_ambient_c(ambient_c)
     if weather is not None and disturbances is not None:
         raise InputError("a disturbance file has its own ambient (t_amb_c): drop the weather "
