@@ -117,16 +117,15 @@ def read_table(path: str | Path, dialect: Dialect | None = None,
         data = _strict_rows(path, header, body, used, hint, iso_column=times[0])
         header = tuple("t_s" if j == times[0] else h for j, h in enumerate(header))
     else:
-        data = None
-        if used.sep == "," and used.decimal == ".":
-            try:
-                # fast path (C parser); any problem is located by the strict per-line pass
-                data = pd.read_csv(io.StringIO("\n".join(raw for _, raw in body)), header=None,
-                                   dtype=float, skipinitialspace=True).to_numpy()
-                if data.shape[1] != len(header) or not bool(np.isfinite(data).all()):
-                    data = None
-            except (ValueError, pd.errors.ParserError):
+        try:
+            # fast path (C parser); any problem is located by the strict per-line pass
+            data = pd.read_csv(io.StringIO("\n".join(raw for _, raw in body)), header=None,
+                               dtype=float, skipinitialspace=True, sep=used.sep,
+                               decimal=used.decimal).to_numpy()
+            if data.shape[1] != len(header) or not bool(np.isfinite(data).all()):
                 data = None
+        except (ValueError, pd.errors.ParserError):
+            data = None
         if data is None:
             data = _strict_rows(path, header, body, used, hint)
     return Table(path=path, header=header,
