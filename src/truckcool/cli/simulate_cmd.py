@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import click
@@ -11,7 +13,14 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from truckcool.cli.options import force_option
+from truckcool.cli.options import (
+    cycle_map_option,
+    dialect_options,
+    force_option,
+    given,
+    reading,
+    weather_option,
+)
 from truckcool.cli.outputs import (
     finish_simulate,
     no_html_option,
@@ -19,6 +28,7 @@ from truckcool.cli.outputs import (
     prepare_simulate,
     write_html,
 )
+from truckcool.errors import InputError
 from truckcool.estimation import ESTIMATOR_KINDS
 from truckcool.fileio import atomic_path, json_text
 from truckcool.provenance import RUN_JSON
@@ -31,9 +41,10 @@ def _write_atomic(path: Path, write) -> None:
         write(tmp)
 
 
-def _print_summary(summary: dict, out: Path, html: bool = True) -> None:
+def _print_summary(summary: dict, out: Path, written: list[str], ambient_varies: bool) -> None:
     console = Console(stderr=False)
-    table = Table(title=f"{summary['cycle']} at {summary['ambient_c']:g} \N{DEGREE SIGN}C, "
+    table = Table(title=f"{summary['cycle']} at {summary['ambient_c']:g} \N{DEGREE SIGN}C"
+                        f"{' (mean)' if ambient_varies else ''}, "
                         f"controller {summary['controller']}", show_header=True)
     table.add_column("metric")
     table.add_column("value", justify="right")
@@ -47,7 +58,7 @@ def _print_summary(summary: dict, out: Path, html: bool = True) -> None:
     for key, label in (("t_cl1", "T_cl1"), ("t_aux", "T_aux"), ("t_cl2", "T_cl2"), ("t_m", "T_M"),
                        ("t_oil", "T_oil")):
         rows.append((f"{label} mean / max", f"{summary[f'{key}_mean_c']:.2f} / "
-                                            f"{summary[f'{key}_max_c']:.2f} degC"))
+                                            f"{summary[f'{key}_max_c']:.2f} \N{DEGREE SIGN}C"))
     rows.append(("limits", "held" if summary["limits_ok"] else
                  "VIOLATED: " + ", ".join(summary["limits_violated"])))
     if "nmpc_solve_ms_p50" in summary:
@@ -69,10 +80,43 @@ def _print_summary(summary: dict, out: Path, html: bool = True) -> None:
     for r in rows:
         table.add_row(*r)
     console.print(table)
-    console.print(f"wrote {out}/timeseries.parquet, summary.json, run.json, t_cl1.png, "
-                  f"actuators.png, cooling_power.png"
-                  + (", estimates.parquet" if summary.get("estimator") else "")
-                  + (", report.html" if html else ""))
+    files = [written[0], "run.json", *written[1:]]
+    console.print(f"wrote {out}/{', '.join(files)}")
+
+
+COMPILE_NOTICE = "compiling the NMPC solver (once, about 30 s)\N{HORIZONTAL ELLIPSIS}"
+"""Printed on stderr when the NMPC's compiled functions are not in the disk cache yet."""
+
+
+@contextmanager
+def _compile_notice(controller: str) -> Iterator[None]:
+    """Print :data:`COMPILE_NOTICE` once if the NMPC's functions get compiled in the block."""
+    from truckcool.codegen import compile_notice
+
+    told = []
+
+    def tell(_name: str) -> None:
+        if not told:
+            told.append(True)
+            click.echo(COMPILE_NOTICE, err=True)
+
+    if controller != "nmpc":
+        yield
+        return
+    with compile_notice(tell):
+        yield
+
+
+def _has_ambient_column(cycle: str, dialect, mapping) -> bool:
+    """Whether ``cycle`` is a cycle file with its own ambient column (``t_amb_c``)."""
+    from truckcool.cycles.readers import aliases
+    from truckcool.cycles.table import read_table
+
+    path = Path(cycle).expanduser()
+    if not path.is_file():
+        return False
+    wanted = {a.lower() for a in aliases("ambient")}
+    return any(h.lower() in wanted for h in read_table(path, dialect, mapping).header)
 
 
 def _forecast_table(kind: str | None, error: float | None) -> dict | None:
@@ -94,12 +138,13 @@ def _forecast_table(kind: str | None, error: float | None) -> dict | None:
     return table or None
 
 
-@click.command()
+@click.command(short_help="One controller over one cycle at one ambient.")
 @click.option("--cycle", default="selv-like", show_default=True,
               help="Named cycle (selv-like, vecto-long-haul, vecto-regional-delivery, "
                    "vecto-urban-delivery) or a cycle file.")
 @click.option("--ambient", "ambient_c", type=float, default=40.0, show_default=True,
-              help="Ambient temperature, degC.")
+              help="Ambient temperature, degC (constant; --weather or a t_amb_c column of the "
+                   "cycle file vary it over the run instead).")
 @click.option("--controller", type=click.Choice(CONTROLLER_KINDS), default="nmpc",
               show_default=True, help="Rule-based (Table 10), PI (Table 11) or NMPC "
               "(Eqs. 35-36; its solver is compiled on first use, ~20 s, then cached).")
@@ -134,22 +179,50 @@ def _forecast_table(kind: str | None, error: float | None) -> dict | None:
 @overwrite_option
 @no_html_option
 @force_option
+@dialect_options
+@cycle_map_option
+@weather_option
+@click.option("--csv", "as_csv", is_flag=True,
+              help="Also write the time series as timeseries.csv (beside the Parquet file).")
+@click.option("--disturbances", "disturbances", type=click.Path(dir_okay=False, path_type=Path),
+              help="Run on a logged heat-load series instead of a cycle: a Parquet/CSV file with "
+                   "the columns 'truckcool disturbances' writes (t_s, q_loss_m_w, q_loss_aux_w, "
+                   "v_kmh, mdot_oil_kg_s[, t_amb_c, s_m]).")
 def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, as_json,
              estimator, sensor_noise_k, seed, forecast_kind, forecast_error, overwrite, no_html,
-             force):
+             force, sep, decimal, encoding, maps, weather, as_csv, disturbances):
     """Run one controller over one cycle at one ambient temperature.
 
     The default --out is out/<cycle>-<ambient>C-<controller>, with a short hash of the
     configuration appended when the run differs from the default one (see run.json). A folder
-    made with another configuration is refused unless --overwrite.
+    made with another configuration is refused unless --overwrite. The ambient varies over the
+    run with --weather FILE or a t_amb_c column in the cycle file (either instead of
+    --ambient); --disturbances FILE runs on logged disturbances instead of a cycle.
     """
-    name = Path(cycle).stem if os.sep in cycle or cycle.endswith((".vdri", ".csv")) else cycle
+    dialect, mapping = reading(sep, decimal, encoding, maps)
+    own_ambient = disturbances is None and _has_ambient_column(cycle, dialect, mapping)
+    if not given("ambient_c") and (weather is not None or disturbances is not None
+                                   or own_ambient):
+        ambient_c = None  # the file's ambient (the default applies to a constant one only)
+    elif weather is not None:
+        raise InputError("give --ambient (constant) or --weather (varying), not both")
+    elif own_ambient:
+        raise InputError("the cycle file has its own t_amb_c column: drop --ambient",
+                         path=cycle)
+    if disturbances is not None:
+        if weather is not None or maps or given("cycle"):
+            raise InputError("--cycle, --weather and --map apply to cycles, not to "
+                             "--disturbances (a logged run has its own)")
+        cycle = str(disturbances)
+    name = Path(cycle).stem if (os.sep in cycle or disturbances is not None
+                                or cycle.endswith((".vdri", ".csv"))) else cycle
     run_config = with_forecast(load_run_config(config),
                                _forecast_table(forecast_kind, forecast_error))
     out, record = prepare_simulate(cycle, name, ambient_c, controller, run_config, out,
                                    overwrite, cycles_dir=cycles_dir, duration_s=duration_s,
                                    estimator=estimator, sensor_noise_k=sensor_noise_k,
-                                   seed=seed)
+                                   seed=seed, disturbances=disturbances, weather=weather,
+                                   dialect=dialect, mapping=mapping)
     progress = Progress(TextColumn("[bold]simulating"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
                         TimeRemainingColumn(), transient=True, console=Console(stderr=True),
                         disable=not sys.stderr.isatty())
@@ -159,15 +232,21 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
         def report(done, total):
             progress.update(task, completed=done, total=total)
 
-        case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir, config=run_config,
-                        duration_s=duration_s, keep_timeseries=True, progress=report,
-                        estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed,
-                        allow_implausible=force)
+        with _compile_notice(controller):
+            case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir, config=run_config,
+                            duration_s=duration_s, keep_timeseries=True, progress=report,
+                            estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed,
+                            allow_implausible=force, dialect=dialect, mapping=mapping,
+                            weather=weather, disturbances=disturbances)
     out.mkdir(parents=True, exist_ok=True)
     summary = {**case.summary, "provenance": RUN_JSON}
     written = ["timeseries.parquet", "summary.json", "t_cl1.png", "actuators.png",
                "cooling_power.png"]
     _write_atomic(out / "timeseries.parquet", lambda p: case.timeseries.to_parquet(p, index=False))
+    if as_csv:
+        _write_atomic(out / "timeseries.csv",
+                      lambda p: case.timeseries.to_csv(p, index=False, float_format="%.10g"))
+        written.append("timeseries.csv")
     case.result.plot(out, config=run_config)
     if case.estimator is not None and hasattr(case.estimator, "to_pandas"):
         frame = case.estimator.to_pandas()
@@ -181,4 +260,6 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
     if as_json:
         click.echo(text)
     else:
-        _print_summary(summary, out, html=not no_html)
+        amb = case.timeseries["t_amb_c"]
+        _print_summary(summary, out, written + ([] if no_html else ["report.html"]),
+                       ambient_varies=bool(amb.max() > amb.min()))
