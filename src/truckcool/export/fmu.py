@@ -1,0 +1,207 @@
+"""The exported NMPC step as an FMI 2.0 co-simulation FMU, and an FMU behind truckcool's loop.
+
+:func:`build_nmpc_fmu` adds the FMI wrapper (``templates/fmu_nmpc.c``, FMI 2.0 headers from
+the standard, 2-clause BSD, vendored in ``vendor/fmi2``) to an exported package
+(:mod:`.nmpc_c`), builds the Linux x86-64 binary with the package's Makefile and zips it with
+its ``modelDescription.xml`` into ``truckcool_nmpc.fmu``. :class:`FMUController` runs any such
+FMU through FMPy as a :class:`~truckcool.control.base.Controller`, so truckcool's simulator
+closes the loop around it.
+
+Variable layout (value references): ``x_<state>`` 1..5, the preview ``d_<channel>_<r>`` for
+r = 0..preview_s-1 seconds ahead at ``VR_D + 5 r + channel`` (r = 0 is the current
+disturbance), outputs ``n_fan_rpm``, ``n_pump_rpm`` (Real) and ``status`` (Integer).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import zipfile
+from pathlib import Path
+from typing import Any
+from xml.sax.saxutils import escape
+
+import numpy as np
+
+from truckcool.control.base import DISTURBANCE_NAMES, Command, Controller, Measurement
+from truckcool.export.nmpc_c import ExportInfo, _package_dir, build
+from truckcool.fileio import atomic_path, write_text
+from truckcool.thermal.circuit import STATE_NAMES
+
+MODEL_IDENTIFIER = "truckcool_nmpc"
+VR_X, VR_D = 1, 11
+VR_N_FAN, VR_N_PUMP, VR_STATUS = 10001, 10002, 10003
+PLATFORM = "linux64"
+
+
+def input_names(preview_s: int) -> list[tuple[int, str, str]]:
+    """(value reference, name, description) of every input, in value-reference order."""
+    out = [(VR_X + i, f"x_{n}", f"measured state {n}") for i, n in enumerate(STATE_NAMES)]
+    for r in range(preview_s):
+        for ch, n in enumerate(DISTURBANCE_NAMES):
+            when = "now" if r == 0 else f"{r} s ahead"
+            out.append((VR_D + 5 * r + ch, f"d_{n}_{r}", f"disturbance {n}, {when}"))
+    return out
+
+
+def _guid(out_dir: Path) -> str:
+    h = hashlib.sha256()
+    for name in ("tc_nmpc_casadi.c", "tc_nmpc_data.c", "tc_nmpc.c", "fmu/fmu_nmpc.c"):
+        h.update((out_dir / name).read_bytes())
+    d = h.hexdigest()
+    return "{" + f"{d[:8]}-{d[8:12]}-{d[12:16]}-{d[16:20]}-{d[20:32]}" + "}"
+
+
+def _model_description(info: ExportInfo, guid: str) -> str:
+    ts_s = info.structure[0]
+    rows = []
+    idx = {}
+    for vr, name, desc in input_names(info.preview_s):
+        rows.append(f'  <ScalarVariable name="{name}" valueReference="{vr}" causality="input" '
+                    f'variability="continuous" description="{escape(desc)}">'
+                    f'<Real start="0"/></ScalarVariable>')
+        idx[vr] = len(rows)
+    outs = [(VR_N_FAN, "n_fan_rpm", "radiator fan speed command, rpm", "Real"),
+            (VR_N_PUMP, "n_pump_rpm", "coolant pump speed command, rpm", "Real"),
+            (VR_STATUS, "status", "0 solved, 1 iteration limit, 2 shifted plan, "
+             "3 safe command", "Integer")]
+    for vr, name, desc, kind in outs:
+        rows.append(f'  <ScalarVariable name="{name}" valueReference="{vr}" causality="output" '
+                    f'variability="discrete" initial="calculated" '
+                    f'description="{escape(desc)}"><{kind}/></ScalarVariable>')
+        idx[vr] = len(rows)
+    n_out = len(outs)
+    first_out = len(rows) - n_out + 1
+    outputs = "\n".join(f'      <Unknown index="{i}"/>' for i in range(first_out, len(rows) + 1))
+    init = outputs
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="{MODEL_IDENTIFIER}" guid="{guid}"
+  description="truckcool NMPC of radiator fan and coolant pump, sample time {ts_s:g} s"
+  generationTool="truckcool export nmpc" variableNamingConvention="flat"
+  numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="{MODEL_IDENTIFIER}" canHandleVariableCommunicationStepSize="true"
+    canNotUseMemoryManagementFunctions="false"/>
+  <DefaultExperiment startTime="0" stepSize="{ts_s:g}"/>
+  <ModelVariables>
+{chr(10).join(rows)}
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+{outputs}
+    </Outputs>
+    <InitialUnknowns>
+{init}
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def build_nmpc_fmu(info: ExportInfo, fmu_path=None) -> Path:
+    """Build the FMI 2.0 co-simulation FMU of an exported package; return its path.
+
+    Parameters
+    ----------
+    info : ExportInfo
+        An export of :func:`truckcool.export.nmpc_c.export_nmpc`.
+    fmu_path : path, optional
+        Where to write the FMU (default ``<export>/truckcool_nmpc.fmu``).
+    """
+    out = Path(info.out_dir)
+    fmu_dir = out / "fmu"
+    (fmu_dir / "fmi2").mkdir(parents=True, exist_ok=True)
+    pkg = _package_dir()
+    for h in (pkg / "vendor" / "fmi2").iterdir():
+        if h.suffix == ".h":
+            shutil.copyfile(h, fmu_dir / "fmi2" / h.name)
+    shutil.copyfile(pkg / "templates" / "fmu_nmpc.c", fmu_dir / "fmu_nmpc.c")
+    guid = _guid(out)
+    write_text(fmu_dir / "fmu_vr.h", f"""/* fmu_vr.h -- value references of the FMU (generated). */
+#define FMU_GUID "{guid}"
+#define VR_X {VR_X}
+#define VR_D {VR_D}
+#define VR_N_FAN {VR_N_FAN}
+#define VR_N_PUMP {VR_N_PUMP}
+#define VR_STATUS {VR_STATUS}
+""")
+    build(out, "fmu")
+    target = Path(fmu_path) if fmu_path is not None else out / f"{MODEL_IDENTIFIER}.fmu"
+    binary = fmu_dir / "binaries" / PLATFORM / f"{MODEL_IDENTIFIER}.so"
+    with atomic_path(target) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", _model_description(info, guid))
+        z.write(binary, f"binaries/{PLATFORM}/{MODEL_IDENTIFIER}.so")
+        for f in sorted(out.glob("*.[ch]")) + sorted((out / "daqp").rglob("*.[ch]")):
+            z.write(f, f"sources/{f.relative_to(out)}")
+        for f in sorted(fmu_dir.rglob("*.[ch]")):
+            z.write(f, f"sources/{f.relative_to(out)}")
+        z.write(out / "Makefile", "sources/Makefile")
+    return target
+
+
+class FMUController(Controller):
+    """A controller FMU of :func:`build_nmpc_fmu` run through FMPy, one doStep per sample.
+
+    Parameters
+    ----------
+    fmu_path : path
+        The FMU.
+    sample_time_s : float
+        Its sample time (the FMU's DefaultExperiment stepSize).
+    preview_s : int
+        Preview rows it takes.
+    """
+
+    name = "nmpc-fmu"
+
+    def __init__(self, fmu_path, sample_time_s: float, preview_s: int):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.fmu_path = Path(fmu_path)
+        self.sample_time_s = float(sample_time_s)
+        self.preview_s = int(preview_s)
+        md = read_model_description(str(self.fmu_path))
+        self._unzipped = extract(str(self.fmu_path))
+        self._slave = FMU2Slave(guid=md.guid, unzipDirectory=self._unzipped,
+                                modelIdentifier=md.coSimulation.modelIdentifier,
+                                instanceName="nmpc")
+        self._slave.instantiate()
+        self._vr_in = [vr for vr, _, _ in input_names(self.preview_s)]
+        self._started = False
+        self.statuses: list[int] = []
+
+    def reset(self) -> None:
+        """Reset the FMU (a new run starts at t = 0)."""
+        if self._started:
+            self._slave.reset()
+        self._slave.setupExperiment(startTime=0.0)
+        self._slave.enterInitializationMode()
+        self._slave.exitInitializationMode()
+        self._started = True
+        self.statuses = []
+        self._t_s = 0.0
+
+    def step(self, meas: Measurement) -> Command:
+        """Set the inputs at this sample, read the command, advance the FMU by one sample."""
+        preview = np.asarray(meas.preview, float)
+        if preview.shape[0] < self.preview_s:  # hold the last row, as at the end of a cycle
+            preview = np.vstack([preview, np.repeat(preview[-1:], self.preview_s
+                                                    - preview.shape[0], axis=0)])
+        values = np.concatenate([np.asarray(meas.x, float), preview[:self.preview_s].ravel()])
+        self._slave.setReal(self._vr_in, list(values))
+        n_fan, n_pump = self._slave.getReal([VR_N_FAN, VR_N_PUMP])
+        self.statuses.append(int(self._slave.getInteger([VR_STATUS])[0]))
+        self._slave.doStep(currentCommunicationPoint=meas.t_s,
+                           communicationStepSize=self.sample_time_s)
+        return Command(float(n_fan), float(n_pump))
+
+    def diagnostics(self) -> dict[str, Any]:
+        """Samples by FMU status."""
+        counts = np.bincount(np.asarray(self.statuses, int), minlength=4)
+        return {f"nmpc_fmu_status_{i}": int(c) for i, c in enumerate(counts)}
+
+    def close(self) -> None:
+        """Terminate and free the FMU instance and remove its extracted files."""
+        self._slave.terminate()
+        self._slave.freeInstance()
+        shutil.rmtree(self._unzipped, ignore_errors=True)
