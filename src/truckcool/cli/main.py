@@ -41,6 +41,9 @@ def _register() -> None:
     from truckcool.cli import report_cmd
 
     cli.add_command(report_cmd.report)
+    from truckcool.cli import export_cmd
+
+    cli.add_command(export_cmd.export_group)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -94,7 +94,7 @@ class CNMPCController(Controller):
         """Step counts by status and the step time (ms, p50/p99)."""
         ms = np.asarray(self.step_s) * 1e3
         counts = np.bincount(np.asarray(self.statuses, int), minlength=4)
-        out: dict[str, Any] = {f"nmpc_c_{n}": int(c) for n, c in zip(STATUS_NAMES, counts)}
+        out: dict[str, Any] = {f"nmpc_c_{n}": int(c) for n, c in zip(STATUS_NAMES, counts[:4], strict=True)}
         if ms.size:
             out.update(nmpc_c_step_ms_p50=float(np.percentile(ms, 50)),
                        nmpc_c_step_ms_p99=float(np.percentile(ms, 99)))

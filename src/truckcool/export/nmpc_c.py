@@ -35,6 +35,10 @@ TEMPLATES = ("tc_nmpc.h", "tc_nmpc.c", "tc_daqp_arena.h", "tc_nmpc_test.c", "Mak
 CASADI_FUNCTIONS = ("sqp", "grad", "cost")
 
 
+class BuildError(RuntimeError):
+    """``make`` failed on an exported package (no compiler, a compiler error)."""
+
+
 @dataclass(frozen=True)
 class ExportInfo:
     """What :func:`export_nmpc` wrote: the folder and the structure of the problem."""
@@ -156,10 +160,12 @@ def build(out_dir, *targets: str, jobs: int = 2) -> None:
 
     Raises
     ------
-    RuntimeError
-        make failed; the message holds the end of the compiler's output.
+    BuildError
+        make failed or is missing; the message holds the end of the compiler's output.
     """
+    if shutil.which("make") is None:
+        raise BuildError("building the exported C needs make and a C compiler (gcc)")
     cmd = ["make", "-C", str(out_dir), f"-j{jobs}", f"CFLAGS={C_FLAGS}", *targets]
     run = subprocess.run(cmd, capture_output=True, text=True)
     if run.returncode != 0:
-        raise RuntimeError(f"building {out_dir} failed:\n{(run.stdout + run.stderr)[-2000:]}")
+        raise BuildError(f"building {out_dir} failed:\n{(run.stdout + run.stderr)[-2000:]}")
