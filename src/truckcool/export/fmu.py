@@ -17,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import shutil
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import escape
@@ -44,44 +45,46 @@ def input_names(preview_s: int) -> list[tuple[int, str, str]]:
     return out
 
 
-def _guid(out_dir: Path) -> str:
-    h = hashlib.sha256()
-    for name in ("tc_nmpc_casadi.c", "tc_nmpc_data.c", "tc_nmpc.c", "fmu/fmu_nmpc.c"):
-        h.update((out_dir / name).read_bytes())
-    d = h.hexdigest()
-    return "{" + f"{d[:8]}-{d[8:12]}-{d[12:16]}-{d[16:20]}-{d[20:32]}" + "}"
+@dataclass(frozen=True)
+class Variable:
+    """One scalar variable of a modelDescription.xml."""
+
+    vr: int
+    name: str
+    causality: str  # input, output, parameter
+    description: str
+    kind: str = "Real"
+    start: float | None = 0.0
+    variability: str = "continuous"  # of outputs; sampled ones are "discrete"
 
 
-def _model_description(info: ExportInfo, guid: str) -> str:
-    ts_s = info.structure[0]
+def model_description(model_identifier: str, guid: str, description: str,
+                      variables: list[Variable], step_size_s: float) -> str:
+    """The FMI 2.0 co-simulation modelDescription.xml of ``variables`` (outputs calculated)."""
     rows = []
-    idx = {}
-    for vr, name, desc in input_names(info.preview_s):
-        rows.append(f'  <ScalarVariable name="{name}" valueReference="{vr}" causality="input" '
-                    f'variability="continuous" description="{escape(desc)}">'
-                    f'<Real start="0"/></ScalarVariable>')
-        idx[vr] = len(rows)
-    outs = [(VR_N_FAN, "n_fan_rpm", "radiator fan speed command, rpm", "Real"),
-            (VR_N_PUMP, "n_pump_rpm", "coolant pump speed command, rpm", "Real"),
-            (VR_STATUS, "status", "0 solved, 1 iteration limit, 2 shifted plan, "
-             "3 safe command", "Integer")]
-    for vr, name, desc, kind in outs:
-        rows.append(f'  <ScalarVariable name="{name}" valueReference="{vr}" causality="output" '
-                    f'variability="discrete" initial="calculated" '
-                    f'description="{escape(desc)}"><{kind}/></ScalarVariable>')
-        idx[vr] = len(rows)
-    n_out = len(outs)
-    first_out = len(rows) - n_out + 1
-    outputs = "\n".join(f'      <Unknown index="{i}"/>' for i in range(first_out, len(rows) + 1))
-    init = outputs
+    for v in variables:
+        if v.causality == "output":
+            attrs = f'variability="{v.variability}" initial="calculated"'
+            typ = f"<{v.kind}/>"
+        elif v.causality == "parameter":
+            attrs = 'variability="fixed" initial="exact"'
+            typ = f'<{v.kind} start="{v.start!r}"/>'
+        else:
+            attrs = 'variability="continuous"'
+            typ = f'<{v.kind} start="{v.start!r}"/>'
+        rows.append(f'  <ScalarVariable name="{v.name}" valueReference="{v.vr}" '
+                    f'causality="{v.causality}" {attrs} description="{escape(v.description)}">'
+                    f'{typ}</ScalarVariable>')
+    outputs = "\n".join(f'      <Unknown index="{i + 1}"/>' for i, v in enumerate(variables)
+                        if v.causality == "output")
     return f"""<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="{MODEL_IDENTIFIER}" guid="{guid}"
-  description="truckcool NMPC of radiator fan and coolant pump, sample time {ts_s:g} s"
-  generationTool="truckcool export nmpc" variableNamingConvention="flat"
+<fmiModelDescription fmiVersion="2.0" modelName="{model_identifier}" guid="{guid}"
+  description="{escape(description)}"
+  generationTool="truckcool export" variableNamingConvention="flat"
   numberOfEventIndicators="0">
-  <CoSimulation modelIdentifier="{MODEL_IDENTIFIER}" canHandleVariableCommunicationStepSize="true"
+  <CoSimulation modelIdentifier="{model_identifier}" canHandleVariableCommunicationStepSize="true"
     canNotUseMemoryManagementFunctions="false"/>
-  <DefaultExperiment startTime="0" stepSize="{ts_s:g}"/>
+  <DefaultExperiment startTime="0" stepSize="{step_size_s:g}"/>
   <ModelVariables>
 {chr(10).join(rows)}
   </ModelVariables>
@@ -90,11 +93,42 @@ def _model_description(info: ExportInfo, guid: str) -> str:
 {outputs}
     </Outputs>
     <InitialUnknowns>
-{init}
+{outputs}
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>
 """
+
+
+def write_fmu(target: Path, xml: str, model_identifier: str, binary: Path,
+              sources: list[tuple[Path, str]]) -> Path:
+    """Zip an FMU: modelDescription.xml, the Linux x86-64 binary, ``(file, name)`` sources."""
+    with atomic_path(target) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", xml)
+        z.write(binary, f"binaries/{PLATFORM}/{model_identifier}.so")
+        for f, name in sources:
+            z.write(f, f"sources/{name}")
+    return target
+
+
+def guid_of(*files: Path) -> str:
+    """A GUID from the content of the files the binary is built from."""
+    h = hashlib.sha256()
+    for f in files:
+        h.update(Path(f).read_bytes())
+    d = h.hexdigest()
+    return "{" + f"{d[:8]}-{d[8:12]}-{d[12:16]}-{d[16:20]}-{d[20:32]}" + "}"
+
+
+def _nmpc_variables(preview_s: int) -> list[Variable]:
+    out = [Variable(vr, name, "input", desc) for vr, name, desc in input_names(preview_s)]
+    return out + [
+        Variable(VR_N_FAN, "n_fan_rpm", "output", "radiator fan speed command, rpm",
+                 variability="discrete"),
+        Variable(VR_N_PUMP, "n_pump_rpm", "output", "coolant pump speed command, rpm",
+                 variability="discrete"),
+        Variable(VR_STATUS, "status", "output", "0 solved, 1 iteration limit, 2 shifted plan, "
+                 "3 safe command", "Integer", variability="discrete")]
 
 
 def build_nmpc_fmu(info: ExportInfo, fmu_path=None) -> Path:
@@ -115,7 +149,8 @@ def build_nmpc_fmu(info: ExportInfo, fmu_path=None) -> Path:
         if h.suffix == ".h":
             shutil.copyfile(h, fmu_dir / "fmi2" / h.name)
     shutil.copyfile(pkg / "templates" / "fmu_nmpc.c", fmu_dir / "fmu_nmpc.c")
-    guid = _guid(out)
+    guid = guid_of(*(out / n for n in ("tc_nmpc_casadi.c", "tc_nmpc_data.c", "tc_nmpc.c")),
+                   fmu_dir / "fmu_nmpc.c")
     write_text(fmu_dir / "fmu_vr.h", f"""/* fmu_vr.h -- value references of the FMU (generated). */
 #define FMU_GUID "{guid}"
 #define VR_X {VR_X}
@@ -127,15 +162,13 @@ def build_nmpc_fmu(info: ExportInfo, fmu_path=None) -> Path:
     build(out, "fmu")
     target = Path(fmu_path) if fmu_path is not None else out / f"{MODEL_IDENTIFIER}.fmu"
     binary = fmu_dir / "binaries" / PLATFORM / f"{MODEL_IDENTIFIER}.so"
-    with atomic_path(target) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("modelDescription.xml", _model_description(info, guid))
-        z.write(binary, f"binaries/{PLATFORM}/{MODEL_IDENTIFIER}.so")
-        for f in sorted(out.glob("*.[ch]")) + sorted((out / "daqp").rglob("*.[ch]")):
-            z.write(f, f"sources/{f.relative_to(out)}")
-        for f in sorted(fmu_dir.rglob("*.[ch]")):
-            z.write(f, f"sources/{f.relative_to(out)}")
-        z.write(out / "Makefile", "sources/Makefile")
-    return target
+    files = (sorted(out.glob("*.[ch]")) + sorted((out / "daqp").rglob("*.[ch]"))
+             + sorted(fmu_dir.rglob("*.[ch]")) + [out / "Makefile"])
+    xml = model_description(MODEL_IDENTIFIER, guid, "truckcool NMPC of radiator fan and coolant "
+                            f"pump, sample time {info.structure[0]:g} s",
+                            _nmpc_variables(info.preview_s), info.structure[0])
+    return write_fmu(target, xml, MODEL_IDENTIFIER, binary,
+                     [(f, str(f.relative_to(out))) for f in files])
 
 
 class FMUController(Controller):
