@@ -94,6 +94,19 @@ def _forecast_table(kind: str | None, error: float | None) -> dict | None:
     return table or None
 
 
+def _fmu_plant(plant_fmu, fmu_map, run_config):
+    """The FMU plant of --plant-fmu (None without it)."""
+    from truckcool.errors import InputError
+
+    if plant_fmu is None:
+        if fmu_map is not None:
+            raise InputError("--fmu-map needs --plant-fmu FILE")
+        return None
+    from truckcool.export.plant_fmu import FMUPlant
+
+    return FMUPlant(plant_fmu, fmu_map, circuit=run_config.params.circuit)
+
+
 @click.command()
 @click.option("--cycle", default="selv-like", show_default=True,
               help="Named cycle (selv-like, vecto-long-haul, vecto-regional-delivery, "
@@ -134,9 +147,16 @@ def _forecast_table(kind: str | None, error: float | None) -> dict | None:
 @overwrite_option
 @no_html_option
 @force_option
+@click.option("--plant-fmu", type=click.Path(dir_okay=False, path_type=Path),
+              help="Run the loop on this FMI 2.0 co-simulation FMU instead of truckcool's "
+                   "plant (inputs: the 5 disturbances, n_fan_rpm, n_pump_rpm; outputs: the 5 "
+                   "states).")
+@click.option("--fmu-map", type=click.Path(dir_okay=False, path_type=Path),
+              help="TOML map of the plant FMU's variable names ([inputs], [outputs], "
+                   "[initial_state]; see truckcool.export.plant_fmu).")
 def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, as_json,
              estimator, sensor_noise_k, seed, forecast_kind, forecast_error, overwrite, no_html,
-             force):
+             force, plant_fmu=None, fmu_map=None):
     """Run one controller over one cycle at one ambient temperature.
 
     The default --out is out/<cycle>-<ambient>C-<controller>, with a short hash of the
@@ -159,10 +179,15 @@ def simulate(cycle, ambient_c, controller, config, out, duration_s, cycles_dir, 
         def report(done, total):
             progress.update(task, completed=done, total=total)
 
-        case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir, config=run_config,
-                        duration_s=duration_s, keep_timeseries=True, progress=report,
-                        estimator=estimator, sensor_noise_k=sensor_noise_k, seed=seed,
-                        allow_implausible=force)
+        plant = _fmu_plant(plant_fmu, fmu_map, run_config)
+        try:
+            case = run_case(cycle, ambient_c, controller, cycles_dir=cycles_dir,
+                            config=run_config, duration_s=duration_s, keep_timeseries=True,
+                            progress=report, estimator=estimator, sensor_noise_k=sensor_noise_k,
+                            seed=seed, allow_implausible=force, plant=plant)
+        finally:
+            if plant is not None:
+                plant.close()
     out.mkdir(parents=True, exist_ok=True)
     summary = {**case.summary, "provenance": RUN_JSON}
     written = ["timeseries.parquet", "summary.json", "t_cl1.png", "actuators.png",

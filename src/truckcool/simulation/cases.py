@@ -83,7 +83,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
              seed: int = 0, config: RunConfig | None = None,
              forecast: dict[str, Any] | None = None,
              disturbances: str | Path | pd.DataFrame | None = None,
-             allow_implausible: bool = False) -> CaseResult:
+             allow_implausible: bool = False, plant=None) -> CaseResult:
     """Build the disturbances of ``cycle`` at ``ambient_c`` and run ``controller`` on them.
 
     Parameters
@@ -127,6 +127,9 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
     allow_implausible : bool
         Let the cycle plausibility warnings pass (CLI ``--force``, see
         :func:`truckcool.cycles.readers.check_plausible`).
+    plant : Plant or FMUPlant, optional
+        The plant to run instead of :class:`truckcool.thermal.Plant` on the config's circuit
+        (e.g. a user's FMU, :class:`truckcool.export.plant_fmu.FMUPlant`).
     """
     t0 = time.perf_counter()
     if ambient_c is not None or disturbances is None:
@@ -165,7 +168,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         dist.attrs.update(attrs)
     t_dist = time.perf_counter() - t0
     result = simulate(ctrl, dist, params=config.params, x0=config.simulation.initial_state_c,
-                      progress=progress, estimator=est, seed=seed,
+                      progress=progress, estimator=est, seed=seed, plant=plant,
                       forecast=make_forecast(config.forecast, vehicle_params=config.vehicle))
     result.wall_s = time.perf_counter() - t0
     result.timing_s["disturbances_s"] = t_dist
