@@ -9,7 +9,18 @@ through :func:`truckcool.simulation.simulate`:
   the same Rosenbrock interval (states and inputs as NLP variables, IPOPT tol 1e-8); the
   control horizon is built from a time-varying flag (moves after step c hold the last free
   one through an extra "held input" state), the rate limits are nonlinear constraints against
-  that state, the disturbances are the time-varying parameters.
+  that state, the disturbances are the time-varying parameters;
+* ``do-mpc-coll``: do-mpc's documented default transcription -- the *continuous* model
+  (dx/dt of :func:`truckcool.thermal.model`) by orthogonal collocation (Radau, degree 2, one
+  finite element per interval), IPOPT tol 1e-8. The same cost (lterm per interval, mterm for
+  the last state; the held move's energy of the term after the horizon added to ``nlp_obj``),
+  bounds and rate limits (``nlp_cons`` on u_k - u_{k-1}, the first against ``_u_prev``, the
+  last applied command), move blocking (``nlp_cons`` equalities u_k = u_{c-1}, k >= c).
+  do-mpc's time-varying parameters are constant over an interval, so the disturbance is the
+  interval's mean of the 1 Hz preview (not the substep means of the condensed problem).
+
+The closed-loop energy of each peer is printed against the fast solver's, and the fast
+solver's mean step time against the faster of the two do-mpc peers.
 
 Then the fast controller runs the whole 9.7 h ``selv-like`` cycle at 40 degC end to end.
 
@@ -122,6 +133,99 @@ class DoMPCController(Controller):
                 "nmpc_fallbacks": 0, "rtf": float(ms.mean() / 1e3 / self.sample_time_s)}
 
 
+class DoMPCCollocationController(Controller):
+    """The paper's NMPC in do-mpc's default transcription: continuous model, collocation."""
+
+    name = "nmpc-do-mpc-coll"
+
+    def __init__(self, config: NMPCConfig | None = None, params: Params | None = None):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            import do_mpc
+        from truckcool.thermal import model as circuit_model
+
+        self.config = cfg = config or NMPCConfig()
+        self.params = params or Params()
+        self.problem = pr = NMPCProblem(cfg, self.params)
+        self.sample_time_s, self.preview_s = cfg.ts_s, pr.preview_s
+        act = self.params.actuators
+        model = do_mpc.model.Model("continuous", "SX")
+        x = model.set_variable("_x", "x", shape=(5, 1))
+        n = model.set_variable("_u", "n", shape=(2, 1))
+        d = model.set_variable("_tvp", "d", shape=(5, 1))
+        model.set_rhs("x", circuit_model().f(x, ca.vertcat(d, n), ca.DM(pr.p_circuit)))
+        excess = ca.fmax(x[3] - cfg.t_ref_c, 0)
+        power = fan_power_expr(n[0], act) + pump_power_expr(n[1], act)
+        model.set_expression("lterm", cfg.k1 * excess**2 + cfg.k2 * cfg.ts_s * power)
+        model.set_expression("mterm", cfg.k1 * excess**2)
+        model.setup()
+        mpc = do_mpc.controller.MPC(model)
+        mpc.settings.n_horizon = pr.p
+        mpc.settings.t_step = cfg.ts_s
+        mpc.settings.store_full_solution = False
+        mpc.settings.nlpsol_opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": 0,
+                                    "ipopt.tol": cfg.ipopt_tol}
+        mpc.set_objective(lterm=model.aux["lterm"], mterm=model.aux["mterm"])
+        mpc.set_rterm(n=np.zeros(2))
+        mpc.bounds["lower", "_u", "n"] = pr.lb_rpm
+        mpc.bounds["upper", "_u", "n"] = pr.ub_rpm
+        mpc.scaling["_u", "n"] = pr.range_rpm
+        self._tvp = mpc.get_tvp_template()
+        self._d = np.zeros(5 * pr.p)
+
+        def tvp_fun(_t_now):
+            for k in range(pr.p + 1):
+                self._tvp["_tvp", k, "d"] = self._d[5 * min(k, pr.p - 1):][:5]
+            return self._tvp
+
+        mpc.set_tvp_fun(tvp_fun)
+        mpc.prepare_nlp()
+        scale = ca.DM(pr.range_rpm)
+
+        def u(k):  # opt_x holds the scaled inputs
+            return mpc.opt_x["_u", k, 0] * scale
+
+        rate = np.asarray(pr.rate_rpm)
+        moves = [u(0) - mpc.opt_p["_u_prev"]] + [u(k) - u(k - 1) for k in range(1, pr.c)]
+        for m in moves:
+            mpc.nlp_cons.append(m)
+            mpc.nlp_cons_lb.append(-rate)
+            mpc.nlp_cons_ub.append(rate)
+        for k in range(pr.c, pr.p):
+            mpc.nlp_cons.append(u(k) - u(pr.c - 1))
+            mpc.nlp_cons_lb.append(np.zeros(2))
+            mpc.nlp_cons_ub.append(np.zeros(2))
+        held = u(pr.p - 1)
+        mpc.nlp_obj += cfg.k2 * cfg.ts_s * (fan_power_expr(held[0], act)
+                                            + pump_power_expr(held[1], act))
+        mpc.create_nlp()
+        self._mpc = mpc
+        self.reset()
+
+    def reset(self) -> None:
+        self._started = False
+        self._solve_s: list[float] = []
+
+    def step(self, meas: Measurement) -> Command:
+        t0 = time.perf_counter()
+        pr = self.problem
+        grid = pr.disturbance_grid(meas.preview)  # (5, p n_sub): interval means below
+        self._d = grid.reshape(5, pr.p, pr.n_sub).mean(axis=2).T.ravel()
+        x0 = np.asarray(meas.x, float).reshape(-1, 1)
+        last = np.asarray(meas.last_command, float).reshape(-1, 1)
+        if not self._started:
+            self._mpc.x0 = x0
+            self._mpc.u0 = last
+            self._mpc.set_initial_guess()
+            self._started = True
+        self._mpc.u0 = last  # _u_prev of the first move's rate limit
+        u0 = np.asarray(self._mpc.make_step(x0)).ravel()
+        self._solve_s.append(time.perf_counter() - t0)
+        return Command(float(u0[0]), float(u0[1]))
+
+    diagnostics = DoMPCController.diagnostics
+
+
 def _run(label: str, controller: Controller, frame) -> dict:
     t0 = time.perf_counter()
     result = simulate(controller, frame)
@@ -166,8 +270,18 @@ def main() -> None:
         peer = DoMPCController()
         print(f"do-mpc set-up: {time.perf_counter() - t0:.1f} s")
         rows.append(_run("do-mpc", peer, frame))
+        t0 = time.perf_counter()
+        peer_coll = DoMPCCollocationController()
+        print(f"do-mpc collocation set-up: {time.perf_counter() - t0:.1f} s")
+        rows.append(_run("do-mpc-coll", peer_coll, frame))
     for s in rows:
         print(_row(s, fast))
+    peers = [s for s in rows if s["label"].startswith("do-mpc")]
+    if peers:
+        best = min(peers, key=lambda s: s["nmpc_solve_ms_mean"])
+        print(f"fast vs the faster peer ({best['label']}): "
+              f"{best['nmpc_solve_ms_mean'] / fast['nmpc_solve_ms_mean']:.1f}x less time per "
+              f"step (mean); closed-loop energy {100 * (best['energy_kwh'] / fast['energy_kwh'] - 1):+.3f} %")
     cpu = fast_ctrl.cpu_ms()
     print(f"fast, CPU time of the step calls (no preemption): p50 {np.percentile(cpu, 50):.3f}"
           f"  p99 {np.percentile(cpu, 99):.3f}  max {cpu.max():.3f} ms")
