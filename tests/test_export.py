@@ -14,9 +14,10 @@ import pytest
 from synthetic_disturbances import synthetic_frame
 from truckcool.cli.main import main
 from truckcool.control.base import Command, Measurement
-from truckcool.control.nmpc import NMPCController, NMPCProblem
+from truckcool.control.nmpc import NMPCConfig, NMPCController, NMPCProblem
 from truckcool.export.cbind import CNMPCController, RecordingController, write_replay
 from truckcool.export.nmpc_c import ARENA_BYTES, build, export_nmpc
+from truckcool.params import Params
 from truckcool.simulation import simulate
 
 X0 = np.full(5, 45.0)
@@ -86,6 +87,25 @@ def test_fallbacks_follow_the_python_rules(exported):
     n_c = py.problem.c
     assert statuses[2:2 + n_c - 1] == [2] * (n_c - 1) and statuses[2 + n_c - 1:] == [3] * 3
     assert py.fallback_counts == {"shifted_plan": n_c - 1, "safe_command": 3}
+
+
+def test_runtime_settings_reproduce_another_weight_set_and_model(exported):
+    """One build, other weights, rates and model parameters: the Python controller's commands."""
+    config = NMPCConfig(k1=60.0, k2=0.025, d_fan_max_rpm=400.0)
+    params = Params().with_circuit(m_oil_kg=3.0)
+    py = NMPCController(config, params)
+    c = CNMPCController(exported.out_dir / "libtc_nmpc.so", exported.structure[0],
+                        exported.preview_s, problem=py.problem)
+    default_c = _c_controller(exported)
+    frame = synthetic_frame(600, 40.0, seed=7)
+    rec = RecordingController(py)
+    simulate(rec, frame, x0=np.full(5, 50.0))
+    worst = differs = 0.0
+    for meas, cmd in rec.records:
+        worst = max(worst, np.max(np.abs(np.subtract(c.step(meas), cmd))))
+        differs = max(differs, np.max(np.abs(np.subtract(default_c.step(meas), cmd))))
+    assert worst <= 1e-6
+    assert differs > 1.0  # the exported defaults would have given other commands
 
 
 def test_the_step_does_not_touch_the_heap(exported):

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from truckcool.control.base import Command, Controller, Measurement
+from truckcool.control.nmpc.problem import NMPCProblem
 from truckcool.fileio import write_text
 
 STATUS_NAMES = ("solved", "max_iter", "fallback_shifted", "fallback_safe")
@@ -32,20 +33,43 @@ class _Info(ctypes.Structure):
                 ("arena_peak_bytes", ctypes.c_size_t)]
 
 
+def settings_struct(problem: NMPCProblem):
+    """The ``tc_nmpc_settings`` of ``problem`` (its parameters, weights, ranges, rates, tolerances)
+    as a ctypes structure, for :class:`CNMPCController` (runtime settings of one export)."""
+    n_pc, n_q = problem.p_circuit.size, problem.q_settings.size
+
+    class Settings(ctypes.Structure):
+        _fields_ = [("p_circuit", ctypes.c_double * n_pc), ("q_settings", ctypes.c_double * n_q),
+                    ("lb_rpm", ctypes.c_double * 2), ("ub_rpm", ctypes.c_double * 2),
+                    ("rate_rpm", ctypes.c_double * 2), ("sqp_tol", ctypes.c_double),
+                    ("sqp_max_iter", ctypes.c_int)]
+
+    cfg = problem.config
+    return Settings((ctypes.c_double * n_pc)(*problem.p_circuit),
+                    (ctypes.c_double * n_q)(*problem.q_settings),
+                    (ctypes.c_double * 2)(*problem.lb_rpm), (ctypes.c_double * 2)(*problem.ub_rpm),
+                    (ctypes.c_double * 2)(*problem.rate_rpm), float(cfg.sqp_tol),
+                    int(cfg.sqp_max_iter))
+
+
 class CNMPCController(Controller):
     """The C NMPC step of an exported, built package as a truckcool controller.
 
     Parameters
     ----------
     lib_path : path
-        ``libtc_nmpc.so`` of a built export (settings: those exported with the code).
+        ``libtc_nmpc.so`` of a built export.
     sample_time_s, preview_s : float, int
         The export's sample time and preview length (:class:`~.nmpc_c.ExportInfo`).
+    problem : NMPCProblem, optional
+        Runtime settings (model parameters, weights, ranges, rates, tolerances) of a problem of
+        the export's structure; default: the settings exported with the code.
     """
 
     name = "nmpc-c"
 
-    def __init__(self, lib_path, sample_time_s: float, preview_s: int):
+    def __init__(self, lib_path, sample_time_s: float, preview_s: int,
+                 problem: NMPCProblem | None = None):
         self.lib = ctypes.CDLL(str(Path(lib_path).resolve()))
         self.lib.tc_nmpc_workspace_size.restype = ctypes.c_size_t
         self.workspace_bytes = int(self.lib.tc_nmpc_workspace_size())
@@ -54,7 +78,9 @@ class CNMPCController(Controller):
         self.lib.tc_nmpc_reset.argtypes = [ctypes.c_void_p]
         self.lib.tc_nmpc_step.argtypes = [ctypes.c_void_p, _DP, _DP, _DP, ctypes.c_int, _DP,
                                           _DP, ctypes.POINTER(_Info)]
-        if self.lib.tc_nmpc_init(self._ws, None) != 0:
+        self._settings = None if problem is None else settings_struct(problem)
+        settings = None if self._settings is None else ctypes.byref(self._settings)
+        if self.lib.tc_nmpc_init(self._ws, settings) != 0:
             raise RuntimeError(f"tc_nmpc_init of {lib_path} rejected its settings")
         self.sample_time_s = float(sample_time_s)
         self.preview_s = int(preview_s)
