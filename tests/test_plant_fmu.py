@@ -86,3 +86,15 @@ def test_cli_simulate_through_the_plant_fmu(plant_fmu, tmp_path, capsys, monkeyp
     assert through["t_cl1_max_c"] == pytest.approx(internal["t_cl1_max_c"], abs=1e-6)
     assert main([*args, "--out", str(tmp_path / "c"), "--fmu-map", str(tmp_path / "m")]) == 2
     assert "--fmu-map needs --plant-fmu" in capsys.readouterr().err
+
+
+def test_cli_exports_the_plant_with_the_config_circuit(tmp_path, capsys):
+    from fmpy import read_model_description
+
+    cfg = tmp_path / "run.toml"
+    cfg.write_text("[circuit]\nm_oil_kg = 3.0\n")
+    assert main(["export", "plant", "--config", str(cfg), "--out", str(tmp_path / "p")]) == 0
+    fmu = tmp_path / "p" / "truckcool_plant.fmu"
+    assert str(fmu) in capsys.readouterr().out
+    start = {v.name: v.start for v in read_model_description(str(fmu)).modelVariables}
+    assert float(start["p_m_oil_kg"]) == 3.0

@@ -55,3 +55,25 @@ def export_nmpc_command(config, out, fmu, no_build) -> None:
             click.echo(f"fmu: {build_nmpc_fmu(info)}")
         except BuildError as err:
             raise click.ClickException(str(err)) from err
+
+
+@export_group.command("plant")
+@click.option("--config", "config", type=click.Path(dir_okay=False, path_type=Path),
+              help="Run configuration TOML ([circuit]: the plant's parameters; [simulation] "
+                   "initial_state_c: the default initial state).")
+@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("plant-fmu"), show_default=True, help="Build folder.")
+def export_plant_command(config, out) -> None:
+    """Build truckcool's plant as an FMI 2.0 co-simulation FMU (<out>/truckcool_plant.fmu)."""
+    from truckcool.export.nmpc_c import BuildError
+    from truckcool.export.plant_fmu import build_plant_fmu
+    from truckcool.simulation import load_run_config
+
+    run_config = load_run_config(config)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: exists and is not a folder; choose another path")
+    try:
+        fmu = build_plant_fmu(out, run_config.params, run_config.simulation.initial_state_c)
+    except BuildError as err:
+        raise click.ClickException(str(err)) from err
+    click.echo(f"fmu: {fmu}")
