@@ -278,10 +278,11 @@ def main() -> None:
         print(_row(s, fast))
     peers = [s for s in rows if s["label"].startswith("do-mpc")]
     if peers:
-        best = min(peers, key=lambda s: s["nmpc_solve_ms_mean"])
+        best = min(peers, key=lambda s: s["nmpc_solve_ms_p50"])
         print(f"fast vs the faster peer ({best['label']}): "
-              f"{best['nmpc_solve_ms_mean'] / fast['nmpc_solve_ms_mean']:.1f}x less time per "
-              f"step (mean); closed-loop energy {100 * (best['energy_kwh'] / fast['energy_kwh'] - 1):+.3f} %")
+              f"{best['nmpc_solve_ms_p50'] / fast['nmpc_solve_ms_p50']:.1f}x less time per "
+              f"step (p50; mean {best['nmpc_solve_ms_mean'] / fast['nmpc_solve_ms_mean']:.1f}x);"
+              f" closed-loop energy {100 * (best['energy_kwh'] / fast['energy_kwh'] - 1):+.3f} %")
     cpu = fast_ctrl.cpu_ms()
     print(f"fast, CPU time of the step calls (no preemption): p50 {np.percentile(cpu, 50):.3f}"
           f"  p99 {np.percentile(cpu, 99):.3f}  max {cpu.max():.3f} ms")
