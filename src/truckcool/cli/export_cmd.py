@@ -7,6 +7,7 @@ code as ``tc_nmpc_default_settings``.
 
 from __future__ import annotations
 
+import ctypes
 from pathlib import Path
 
 import click
@@ -48,6 +49,9 @@ def export_nmpc_command(config, out, fmu, no_build) -> None:
     except BuildError as err:
         raise click.ClickException(str(err)) from err
     click.echo(f"built: {out / 'libtc_nmpc.a'}, {out / 'libtc_nmpc.so'}, {out / 'tc_nmpc_test'}")
+    lib = ctypes.CDLL(str((out / "libtc_nmpc.so").resolve()))
+    lib.tc_nmpc_workspace_size.restype = ctypes.c_size_t
+    click.echo(f"workspace: {lib.tc_nmpc_workspace_size()} bytes (tc_nmpc_workspace, no heap)")
     if fmu:
         from truckcool.export.fmu import build_nmpc_fmu
 
