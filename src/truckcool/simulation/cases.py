@@ -84,7 +84,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
              forecast: dict[str, Any] | None = None,
              disturbances: str | Path | pd.DataFrame | None = None,
              allow_implausible: bool = False, dialect=None, mapping: dict | None = None,
-             weather=None) -> CaseResult:
+             weather=None, plant=None) -> CaseResult:
     """Build the disturbances of ``cycle`` at ``ambient_c`` and run ``controller`` on them.
 
     Parameters
@@ -139,6 +139,9 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         Ambient over time or distance (:func:`truckcool.cycles.weather.read_weather`); it, or
         a ``t_amb_c`` column of the cycle file, drives the ambient instead of ``ambient_c``
         (which may then be None).
+    plant : Plant or FMUPlant, optional
+        The plant to run instead of :class:`truckcool.thermal.Plant` on the config's circuit
+        (e.g. a user's FMU, :class:`truckcool.export.plant_fmu.FMUPlant`).
     """
     t0 = time.perf_counter()
     if ambient_c is not None:  # else the weather, the cycle's or the disturbance file's own
@@ -186,7 +189,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         dist.attrs.update(attrs)
     t_dist = time.perf_counter() - t0
     result = simulate(ctrl, dist, params=config.params, x0=config.simulation.initial_state_c,
-                      progress=progress, estimator=est, seed=seed,
+                      progress=progress, estimator=est, seed=seed, plant=plant,
                       forecast=make_forecast(config.forecast, vehicle_params=config.vehicle))
     result.wall_s = time.perf_counter() - t0
     result.timing_s["disturbances_s"] = t_dist
