@@ -1,0 +1,51 @@
+"""Helpers of the executed documentation pages (not part of the package).
+
+Each guide page is a MyST notebook run at every docs build; these helpers run the real
+``truckcool`` command in a subprocess (so the page shows what a user sees) and keep every
+output below ``docs/_build/examples`` (never in the source tree).
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+ROOT = DOCS.parent
+OUT = DOCS / "_build" / "examples"
+"""Where the executed examples write their output folders."""
+
+
+def truckcool(args: str, *, check: bool = True) -> subprocess.CompletedProcess:
+    """Run ``truckcool ARGS`` (this checkout's source), print the command line and its output.
+
+    Parameters
+    ----------
+    args : str
+        The command line after ``truckcool``, as a user types it. Relative paths are taken
+        from :data:`OUT`.
+    check : bool
+        Raise when the exit status is not 0 (the page's build then fails).
+
+    Returns
+    -------
+    subprocess.CompletedProcess
+        The finished process (``returncode``, ``stdout``, ``stderr``).
+    """
+    OUT.mkdir(parents=True, exist_ok=True)
+    env = {**os.environ, "COLUMNS": "100", "NO_COLOR": "1", "TERM": "dumb",
+           "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
+    print(f"$ truckcool {args}")
+    proc = subprocess.run([sys.executable, "-m", "truckcool.cli.main", *shlex.split(args)],
+                          cwd=OUT, env=env, capture_output=True, text=True)
+    text = (proc.stdout + proc.stderr).rstrip()
+    if text:
+        print(text)
+    if proc.returncode:
+        print(f"[exit status {proc.returncode}]")
+    if check and proc.returncode:
+        raise RuntimeError(f"truckcool {args} exited with status {proc.returncode}")
+    return proc
