@@ -104,6 +104,7 @@ class BenchSettings:
 
     @property
     def duration_s(self) -> int:
+        """Length of the campaign, s (``duration_h`` rounded to whole seconds)."""
         return int(round(self.duration_h * 3600))
 
     @property
@@ -132,6 +133,7 @@ PHASES_6H: tuple[tuple[float, float, float, float], ...] = (
     (30, 80, 12500, 23000),    # second full-load block
     (15, 50, 6000, 9000),      # recuperation
 )
+"""Phases of the 6 h campaign: (duration min, roller speed km/h, loss per motor W, aux heat W)."""
 
 
 def _fluctuation(rng: np.random.Generator, n: int, tau_s: float, rel: float) -> np.ndarray:

@@ -117,6 +117,7 @@ class Campaign:
 
     @property
     def n_samples(self) -> int:
+        """Number of samples (rows) of the campaign."""
         return int(self.t_s.size)
 
     @property

@@ -73,6 +73,7 @@ class ParameterEstimate:
     reason: str
 
     def as_dict(self) -> dict:
+        """This estimate as a JSON-ready dict (unit, initial, final, bounds, std, ci95, identifiable, reason)."""
         return {"unit": self.unit, "initial": self.initial, "final": self.final,
                 "bounds": [self.lower, self.upper], "std": self.std, "ci95": list(self.ci95),
                 "identifiable": self.identifiable, "reason": self.reason}

@@ -33,14 +33,17 @@ class EstimatedParameter:
 
     @property
     def lower(self) -> float:
+        """Lower bound of the fit, in the parameter's unit (a small positive floor for a strictly positive one)."""
         return POSITIVE_FLOOR * self.initial if self.strictly_positive else self.table_lower
 
     @property
     def upper(self) -> float:
+        """Upper bound of the fit, in the parameter's unit (Table 4)."""
         return self.table_upper
 
     @property
     def unit(self) -> str:
+        """The parameter's unit, as :class:`~truckcool.params.CircuitParams` declares it."""
         extra = CircuitParams.model_fields[self.name].json_schema_extra or {}
         return str(extra.get("unit", ""))
 

@@ -53,12 +53,14 @@ class IdentificationReport:
     provenance: dict
 
     def parameters_json(self) -> dict:
+        """The content of ``parameters.json``: every parameter's fit, the correlation matrix, provenance."""
         names = [e.name for e in self.fit.estimates]
         return {"parameters": {e.name: e.as_dict() for e in self.fit.estimates},
                 "correlation": {"names": names, "matrix": self.fit.correlation.tolist()},
                 "provenance": self.provenance}
 
     def metrics_json(self) -> dict:
+        """The content of ``metrics.json``: ``{signal: {window: {rmse_c, nrmse_pct, r2}}}``."""
         return self.validation.metrics
 
 

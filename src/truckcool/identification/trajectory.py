@@ -103,6 +103,18 @@ class TrajectoryModel:
         _step_functions(self.names, self.n_substeps, x0_sensitivities)
 
     def physical(self, theta) -> np.ndarray:
+        """The physical parameter values of the scaled vector ``theta``.
+
+        Parameters
+        ----------
+        theta : array_like
+            Parameters divided by ``scale`` (1 at the start values).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``theta * scale``, in each parameter's unit.
+        """
         return np.asarray(theta, float) * self.scale
 
     def simulate(self, theta, x0, inputs, *, sensitivities: bool = False,

@@ -10,7 +10,7 @@ relative changes, no truncation: a flat direction shows as a huge interval, not 
 so they stay meaningful for noise-free data. A constant sensor offset still biases the
 estimates beyond these intervals (it is not noise that averages out).
 
-The fit itself (SciPy ``least_squares``) is :mod:`.estimation`'s; it calls
+The fit itself (SciPy ``least_squares``) is :mod:`truckcool.identification.estimation`'s; it calls
 :func:`fit_uncertainty` at the solution.
 """
 
@@ -26,7 +26,7 @@ white noise of a good bench sensor (the virtual bench's, :class:`.bench.SensorNo
 REL_CI_LIMIT = 0.10
 """A parameter is identifiable if its 95 % interval half-width is below this share of it."""
 CORRELATION_LIMIT = 0.95
-"""|correlation| above which the reason names the partner (only a combination is fixed)."""
+"""``|correlation|`` above which the reason names the partner (only a combination is fixed)."""
 Z95 = 1.96
 """Half-width of a 95 % interval in standard deviations."""
 
@@ -105,7 +105,7 @@ def autocorrelation_time(residuals: np.ndarray) -> float:
 
 
 def unit_covariance(jac: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """(J^T J)^-1 for unit noise, through the SVD of J with columns scaled by |theta|.
+    """(J^T J)^-1 for unit noise, through the SVD of J with columns scaled by ``|theta|``.
 
     ``theta``: the magnitudes of the unknowns (their values, or a scale for those near 0).
     Zero singular values (a parameter without any influence) give infinite variances.
@@ -137,7 +137,7 @@ def identifiability(cov_unit: np.ndarray, theta: np.ndarray, names: tuple[str, .
     Identifiable means: with residual noise ``sigma_c`` (K), the 95 % interval half-width
     1.96 sigma sqrt((J^T J)^-1_ii) is below ``REL_CI_LIMIT`` of the value. Otherwise the cost
     is too flat in that parameter, usually because another one compensates for it: the
-    reason names the most correlated partner when |r| > ``CORRELATION_LIMIT``.
+    reason names the most correlated partner when ``|r| > CORRELATION_LIMIT``.
     """
     corr = correlation(cov_unit)
     out = []

@@ -81,10 +81,12 @@ class SimulationResult:
 
     @property
     def distance_km(self) -> float:
+        """Distance covered by the run, km."""
         return float(self.s_m[-1] - self.s_m[0]) / 1000.0
 
     @property
     def duration_s(self) -> float:
+        """Simulated time from the first to the last sample, s."""
         return float(self.t_s[-1] - self.t_s[0])
 
     def energies_kwh(self) -> tuple[float, float]:
@@ -121,8 +123,7 @@ class SimulationResult:
                    ) -> dict[str, float]:
         """The paper's cost J (Eq. 35) of this run, the same way for every controller.
 
-        Returns ``j_total``, ``j_temp``, ``j_energy`` (:func:`truckcool.control.cost.
-        closed_loop_cost`) and ``t_cl1_above_ref_s``, the seconds with T_cl1 above ``t_ref_c``.
+        Returns ``j_total``, ``j_temp``, ``j_energy`` (:func:`truckcool.control.cost.closed_loop_cost`) and ``t_cl1_above_ref_s``, the seconds with T_cl1 above ``t_ref_c``.
         """
         from truckcool.control.cost import closed_loop_cost
 

@@ -36,6 +36,7 @@ class HorizonConfig:
     control_horizon: int
 
     def overrides(self) -> dict[str, float]:
+        """The ``nmpc`` overrides of this test: sample time (s), prediction and control horizons (steps)."""
         return {"ts_s": self.ts_s, "prediction_horizon": self.prediction_horizon,
                 "control_horizon": self.control_horizon}
 
@@ -59,6 +60,7 @@ class WeightConfig:
 
     @property
     def label(self) -> str:
+        """Human-readable label of the weight pair, ``K1=.. K2=..``."""
         return f"K1={self.k1:g} K2={self.k2:g}"
 
 

@@ -39,13 +39,58 @@ class Pool(Protocol):
 
     description: str
 
-    def share(self, obj: Any) -> Any: ...
+    def share(self, obj: Any) -> Any:
+        """Make ``obj`` available to the workers once; tasks receive the returned handle.
 
-    def submit(self, fn: Callable[..., Any], *args: Any) -> Any: ...
+        Parameters
+        ----------
+        obj : object
+            Data every task needs (the study's inputs).
 
-    def as_completed(self, futures: Iterable[Any]) -> Iterator[Any]: ...
+        Returns
+        -------
+        object
+            What to pass to :meth:`submit` instead of ``obj``.
+        """
 
-    def cancel(self, futures: Iterable[Any]) -> None: ...
+    def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """Start ``fn(*args)`` on a worker.
+
+        Parameters
+        ----------
+        fn : callable
+            The task function (picklable for process and Dask pools).
+        *args
+            Its arguments.
+
+        Returns
+        -------
+        object
+            A future of the pool's kind.
+        """
+
+    def as_completed(self, futures: Iterable[Any]) -> Iterator[Any]:
+        """The futures in the order they finish.
+
+        Parameters
+        ----------
+        futures : iterable
+            Futures returned by :meth:`submit`.
+
+        Yields
+        ------
+        object
+            Each future once it is done.
+        """
+
+    def cancel(self, futures: Iterable[Any]) -> None:
+        """Cancel the futures that have not started.
+
+        Parameters
+        ----------
+        futures : iterable
+            Futures returned by :meth:`submit`.
+        """
 
     def crash(self, exc: BaseException) -> str | None:
         """How the worker died if ``exc`` means the task's worker died, else None."""
@@ -64,14 +109,17 @@ class SerialPool:
         self._pending: dict[cf.Future, tuple[Callable[..., Any], tuple]] = {}
 
     def share(self, obj: Any) -> Any:
+        """See :meth:`Pool.share`."""
         return obj
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> cf.Future:
+        """See :meth:`Pool.submit`."""
         fut: cf.Future = cf.Future()
         self._pending[fut] = (fn, args)
         return fut
 
     def as_completed(self, futures: Iterable[cf.Future]) -> Iterator[cf.Future]:
+        """See :meth:`Pool.as_completed`."""
         for fut in list(futures):
             fn, args = self._pending.pop(fut)
             if fut.set_running_or_notify_cancel():
@@ -82,10 +130,12 @@ class SerialPool:
             yield fut
 
     def cancel(self, futures: Iterable[cf.Future]) -> None:
+        """See :meth:`Pool.cancel`."""
         for fut in futures:
             fut.cancel()
 
     def crash(self, exc: BaseException) -> str | None:
+        """See :meth:`Pool.crash`: a task that kills this process kills the study, so never."""
         return None  # a task that kills this process kills the study with it
 
 
@@ -186,9 +236,11 @@ class ProcessPool:
         self.description = f"{jobs} local processes"
 
     def share(self, obj: Any) -> Any:
+        """See :meth:`Pool.share`."""
         return obj  # pickled per task over a local pipe: cheap
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> cf.Future:
+        """See :meth:`Pool.submit`."""
         fut: cf.Future = cf.Future()
         self._queue.append((fut, fn, args))
         return fut
@@ -261,6 +313,7 @@ class ProcessPool:
         fut.set_exception(WorkerDied(how))
 
     def as_completed(self, futures: Iterable[cf.Future]) -> Iterator[cf.Future]:
+        """See :meth:`Pool.as_completed`."""
         remaining = set(futures)
         while remaining:
             for fut in [f for f in remaining if f.done()]:
@@ -280,6 +333,7 @@ class ProcessPool:
                     self._collect(worker)
 
     def cancel(self, futures: Iterable[cf.Future]) -> None:
+        """See :meth:`Pool.cancel`."""
         for fut in futures:
             fut.cancel()  # queued ones; running ones end with close()
 
@@ -311,22 +365,26 @@ class DaskPool:
         self.description = f"Dask cluster at {address} ({n} workers)"
 
     def share(self, obj: Any) -> Any:
+        """See :meth:`Pool.share`."""
         # a copy on every worker, referenced by every task that needs it: with one copy only,
         # losing its worker would lose the input of every scenario not yet run (Dask cannot
         # recompute scattered data)
         return self._client.scatter(obj, broadcast=True, hash=False)
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """See :meth:`Pool.submit`."""
         # pure=False: two scenarios are never the same computation to Dask's cache; the
         # study runner, not Dask, decides what is already done.
         return self._client.submit(fn, *args, pure=False)
 
     def as_completed(self, futures: Iterable[Any]) -> Iterator[Any]:
+        """See :meth:`Pool.as_completed`."""
         from distributed import as_completed
 
         return iter(as_completed(list(futures)))
 
     def cancel(self, futures: Iterable[Any]) -> None:
+        """See :meth:`Pool.cancel`."""
         self._client.cancel(list(futures))
 
     def crash(self, exc: BaseException) -> str | None:

@@ -48,16 +48,42 @@ class StudyStore:
 
     @property
     def scenarios_dir(self) -> Path:
+        """Folder of the per-scenario JSON records, ``DIR/scenarios``."""
         return self.root / "scenarios"
 
     @property
     def timeseries_dir(self) -> Path:
+        """Folder of the decimated time series, ``DIR/timeseries``."""
         return self.root / "timeseries"
 
     def record_path(self, scenario_id: str) -> Path:
+        """Path of the JSON record of a scenario.
+
+        Parameters
+        ----------
+        scenario_id : str
+            The scenario's id.
+
+        Returns
+        -------
+        pathlib.Path
+            ``DIR/scenarios/<id>.json``.
+        """
         return self.scenarios_dir / f"{scenario_id}.json"
 
     def timeseries_path(self, scenario_id: str) -> Path:
+        """Path of the decimated time series of a scenario.
+
+        Parameters
+        ----------
+        scenario_id : str
+            The scenario's id.
+
+        Returns
+        -------
+        pathlib.Path
+            ``DIR/timeseries/<id>.parquet``.
+        """
         return self.timeseries_dir / f"{scenario_id}.parquet"
 
     def prepare(self) -> None:
@@ -94,10 +120,24 @@ class StudyStore:
                 fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
 
     def write_manifest(self, manifest: dict[str, Any]) -> None:
+        """Write ``study.json`` atomically (the one JSON policy of :mod:`truckcool.fileio`).
+
+        Parameters
+        ----------
+        manifest : dict
+            The study's description (kind, scenarios, options).
+        """
         write_atomic(self.root / "study.json",
                      (json_text(manifest, indent=1) + "\n").encode())
 
     def read_manifest(self) -> dict[str, Any]:
+        """The content of ``study.json``, or an empty dict when the study has none yet.
+
+        Returns
+        -------
+        dict
+            The manifest as written by :meth:`write_manifest`.
+        """
         path = self.root / "study.json"
         try:
             return json.loads(path.read_text())

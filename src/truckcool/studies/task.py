@@ -42,8 +42,7 @@ MAX_TIMESERIES_ROWS = 4000
 class Task:
     """A scenario and its fingerprint, shipped to a worker (its inputs travel separately).
 
-    ``code_sha256`` is the submitting process's :func:`~truckcool.studies.scenario.
-    code_fingerprint` (part of ``fingerprint``); the worker checks that it runs the same code.
+    ``code_sha256`` is the submitting process's :func:`~truckcool.studies.scenario.code_fingerprint` (part of ``fingerprint``); the worker checks that it runs the same code.
     Empty skips the check.
     """
 

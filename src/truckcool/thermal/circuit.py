@@ -67,10 +67,36 @@ def _floor(mdot):
 
 
 def coolant_heat_capacity(t_c, c):
+    """Specific heat capacity of the coolant (water-glycol), J/(kg K), linear in temperature.
+
+    Parameters
+    ----------
+    t_c : float or casadi.SX
+        Temperature, degC.
+    c : CircuitParams or namespace
+        Parameters with the fit's slope and intercept (:func:`param_namespace`).
+
+    Returns
+    -------
+    float or casadi.SX
+        ``slope * t_c + intercept``, J/(kg K)."""
     return c.c_cl_slope * t_c + c.c_cl_intercept_j_per_kg_k
 
 
 def oil_heat_capacity(t_c, c):
+    """Specific heat capacity of the motor oil, J/(kg K), linear in temperature.
+
+    Parameters
+    ----------
+    t_c : float or casadi.SX
+        Temperature, degC.
+    c : CircuitParams or namespace
+        Parameters with the fit's slope and intercept (:func:`param_namespace`).
+
+    Returns
+    -------
+    float or casadi.SX
+        ``slope * t_c + intercept``, J/(kg K)."""
     return c.c_oil_slope * t_c + c.c_oil_intercept_j_per_kg_k
 
 

@@ -57,7 +57,7 @@ def substeps_expr(x, u, p, dt, n_substeps: int):
     u : casadi.SX or casadi.MX, shape (7, 1) or (7, n_substeps)
         One input column held over the whole interval, or one column per substep.
     p : casadi.SX, casadi.MX or casadi.DM, shape (n_p, 1)
-        Circuit parameter vector (:meth:`truckcool.params.CircuitParams.to_vector`).
+        Circuit parameter vector (:meth:`truckcool.params.ParamsBase.to_vector`).
     dt : float or casadi expression
         Interval length, s.
     n_substeps : int

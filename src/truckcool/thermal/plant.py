@@ -65,6 +65,18 @@ class Plant:
         self.p = ca.DM(self.circuit.to_vector())
 
     def substeps(self, dt_s: float) -> int:
+        """Number of integrator substeps for one step of ``dt_s``.
+
+        Parameters
+        ----------
+        dt_s : float
+            Step length, s.
+
+        Returns
+        -------
+        int
+            ``ceil(dt_s / max_substep_s)``, at least 1.
+        """
         return max(1, math.ceil(dt_s / self.max_substep_s - 1e-9))
 
     def step_function(self, dt_s: float) -> ca.Function:

@@ -32,6 +32,7 @@ from truckcool.vehicle.params import VehicleParams
 COLUMNS = ("t_s", "s_m", "v_kmh", "a_m_s2", "grade_pct", "gear", "n_m_rpm", "m_m_nm",
            "p_brake_mech_w", "p_fc_w", "soc", "q_loss_m_w", "q_loss_inv_w", "q_loss_fc_aux_w",
            "q_loss_aux_w", "mdot_oil_kg_s", "t_amb_c")
+"""Columns of the disturbance frame :func:`build_disturbances` returns, units in the names."""
 
 
 @dataclass(frozen=True)

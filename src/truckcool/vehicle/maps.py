@@ -65,7 +65,7 @@ class LossMap:
                 + (1 - tn) * tm * z[i, k + 1] + tn * tm * z[i + 1, k + 1])
 
     def efficiency(self, n_rpm, m_nm) -> np.ndarray:
-        """Efficiency (motoring: P_mech/(P_mech+loss); generating: (|P|-loss)/|P|); NaN at P=0."""
+        """Efficiency (motoring: P_mech/(P_mech+loss); generating: ``(|P|-loss)/|P|``); NaN at P=0."""
         p = np.asarray(m_nm, float) * np.asarray(n_rpm, float) * np.pi / 30.0
         loss = self(n_rpm, m_nm)
         with np.errstate(divide="ignore", invalid="ignore"):

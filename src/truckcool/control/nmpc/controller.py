@@ -15,7 +15,7 @@ move. Failures never end a run:
    costs at most about 2.6 kW of actuator power while the solver is failing; ramping keeps the
    rate limits the actuators are specified for.
 
-Every fallback is counted (:meth:`diagnostics`; by kind in :attr:`fallback_counts`).
+Every fallback is counted (:meth:`NMPCController.diagnostics`; by kind in ``fallback_counts``).
 """
 
 from __future__ import annotations

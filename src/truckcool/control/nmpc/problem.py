@@ -26,7 +26,7 @@ Formulation (single shooting, condensed):
   max(T_cl1 - t_ref, 0). Term i pairs the state at k+i with the input applied from k+i on;
   i = 0 is the measured state (a constant) with the move applied now; i = p, after the horizon,
   takes the last (held) input u_{c-1}, so the held move is counted p - c + 2 times.
-* **Constraints**: boxes on every move, rate limits |u_j - u_{j-1}| <= d_max as linear
+* **Constraints**: boxes on every move, rate limits ``|u_j - u_{j-1}| <= d_max`` as linear
   constraints for j >= 1; the limit of the first move against the previously applied command is
   a box (:meth:`NMPCProblem.first_move_box`).
 """
@@ -78,7 +78,7 @@ class OCPFunctions:
     """CasADi functions of the condensed problem; all take ``(w, x0, d, p, q)``.
 
     ``d`` is the (5, p * substeps) disturbance grid, ``p`` the controller model's circuit
-    parameter vector (:meth:`~truckcool.params.CircuitParams.to_vector`), ``q`` the settings
+    parameter vector (:meth:`~truckcool.params.ParamsBase.to_vector`), ``q`` the settings
     vector (:func:`settings_vector`): runtime inputs, so one build serves every parameter set,
     weight and actuator range of a structure. ``cost -> J``; ``grad -> (J, grad J)`` (reverse
     mode); ``sqp -> (J, grad J, H)`` with H the Hessian less the state-state curvature of the

@@ -13,7 +13,7 @@ each solves the 12-variable QP (box + rate constraints) with DAQP (dual active s
 backtracks on J (Armijo) when the full step does not decrease it. Iterates stay feasible
 (linear constraints, feasible start), so J is the merit function. It stops when no move
 changes by more than ``sqp_tol`` of its range. Warm start: the previous plan shifted by one
-step (:func:`truckcool.control.nmpc.controller._warm_start`).
+step (``truckcool.control.nmpc.controller._warm_start``).
 """
 
 from __future__ import annotations
