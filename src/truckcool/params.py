@@ -88,6 +88,13 @@ class ParamsBase(BaseModel):
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
+        """The parameter names, in the order of :meth:`to_vector`.
+
+        Returns
+        -------
+        tuple of str
+            The field names of the parameter set.
+        """
         return tuple(cls.model_fields)
 
     def to_vector(self) -> np.ndarray:

@@ -64,6 +64,7 @@ class PILoop:
     integrator_pct: float = 0.0
 
     def reset(self) -> None:
+        """Clear the integral state (start of a run)."""
         self.integrator_pct = self.lo_pct
 
     def saturated(self, error_k: float) -> bool:
@@ -72,6 +73,18 @@ class PILoop:
         return (raw > self.hi_pct and error_k > 0) or (raw < self.lo_pct and error_k < 0)
 
     def update(self, error_k: float) -> float:
+        """One sample of the loop: proportional plus clamped integral action.
+
+        Parameters
+        ----------
+        error_k : float
+            Control error ``T_cl1 - T_ref``, K.
+
+        Returns
+        -------
+        float
+            The loop's output, %, within its limits.
+        """
         raw = self.p * error_k + self.integrator_pct
         out = min(max(raw, self.lo_pct), self.hi_pct)
         if not self.saturated(error_k):
