@@ -49,3 +49,33 @@ def truckcool(args: str, *, check: bool = True) -> subprocess.CompletedProcess:
     if check and proc.returncode:
         raise RuntimeError(f"truckcool {args} exited with status {proc.returncode}")
     return proc
+
+
+def section_table(name: str):
+    """The keys of one run-configuration table, from its schema, as a Markdown table.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`truckcool.simulation.config.SECTIONS` (``"nmpc"``, ``"circuit"``, ...).
+
+    Returns
+    -------
+    IPython.display.Markdown
+        Key, default, unit, meaning and source of every field (rendered by the page).
+    """
+    from IPython.display import Markdown
+    from pydantic_core import PydanticUndefined
+
+    from truckcool.simulation.config import SECTIONS
+
+    section = SECTIONS[name]
+    rows = [f"`[{name}]`: {section.doc}.", "", "| key | default | unit | meaning | source |",
+            "|---|---|---|---|---|"]
+    for key, field in section.model.model_fields.items():
+        extra = field.json_schema_extra or {}
+        default = "(table)" if field.default is PydanticUndefined else repr(field.default)
+        text = " ".join((field.description or "").split()).replace("|", "\\|")
+        rows.append(f"| `{key}` | `{default}` | {extra.get('unit', '')} | {text} | "
+                    f"{extra.get('source', '')} |")
+    return Markdown("\n".join(rows))

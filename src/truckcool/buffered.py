@@ -194,7 +194,7 @@ class BufferedFunction:
                                        order="F")
 
     def single(self, index: int = 0):
-        """A callable ``f(*free_inputs) -> output index`` (the buffer; see :meth:`__call__`).
+        """A callable ``f(*free_inputs) -> output index`` (the buffer; see ``__call__``).
 
         The lean path of the plant's 1 s stepper: the free inputs must be passed as arrays of
         their input's shape (vectors 1-D).

@@ -37,6 +37,7 @@ from truckcool.fileio import json_safe, json_text, write_json
 RUN_JSON = "run.json"
 RUN_FORMAT = 1
 SHORT_HASH_LEN = 8
+"""Hex digits of the configuration hash appended to a non-default output folder's name."""
 
 
 _COMMAND_LINE: list[str] | None = None

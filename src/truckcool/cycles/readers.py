@@ -35,6 +35,7 @@ is beyond any cycle the drive can follow. Typical causes: speeds in mph, or m/s 
 by 3.6 twice (a ``v_m_s`` column holding km/h)."""
 
 MS_SUSPECT_PEAK_KMH = 30.0
+"""Peak speed, km/h, below which a long cycle is suspected of m/s under a km/h header."""
 MS_SUSPECT_DISTANCE_M = 5000.0
 """A cycle that never exceeds :data:`MS_SUSPECT_PEAK_KMH` over more than
 :data:`MS_SUSPECT_DISTANCE_M` is taken for m/s under a km/h header (a warning, refused unless
@@ -48,6 +49,7 @@ more than this factor more or less than the distance column is refused as a unit
 warning, like the m/s check): speeds in m/s give 1/3.6, in km/h under an m/s header 3.6."""
 
 CYCLE_MAX_DISTANCE_M = 5.0e6
+"""Longest distance-based cycle accepted, m (5000 km; see :data:`CYCLE_MAX_DURATION_S`)."""
 CYCLE_MAX_DURATION_S = 7 * 86400.0
 """Longest cycle accepted: 5000 km (distance based) or a week (time based, and the sum of the
 stop times), so that a typo (an extra digit) cannot ask the 1 Hz driver model for billions of

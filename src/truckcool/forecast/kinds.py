@@ -36,6 +36,7 @@ from truckcool.forecast.base import N_D, Forecast
 from truckcool.params import ParamsBase, quantity
 
 FORECAST_KINDS: tuple[str, ...] = ("perfect", "hold", "route", "noisy", "file")
+"""Every forecast a run can name in ``[forecast] kind`` (or ``--forecast``)."""
 SOURCE = "truckcool forecast model (not in the paper)"
 _AMBIENT = DISTURBANCE_NAMES.index("t_amb_c")
 
