@@ -106,6 +106,8 @@ nb_execution_mode = os.environ.get("TRUCKCOOL_DOCS_EXECUTE", "force")
 nb_execution_raise_on_error = True
 nb_execution_timeout = 300
 nb_merge_streams = True
+# Markdown outputs (the generated settings tables) are parsed as MyST, so tables render.
+nb_render_markdown_format = "myst"
 
 
 
