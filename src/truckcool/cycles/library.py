@@ -29,7 +29,23 @@ CYCLE_NAMES: tuple[str, ...] = ("selv-like", *VECTO_FILES)
 
 
 def resolve_cycles_dir(cycles_dir: str | Path | None = None) -> Path:
-    """The cycles folder: the argument, else ``$TRUCKCOOL_CYCLES_DIR``; it must exist."""
+    """The cycles folder: the argument, else ``$TRUCKCOOL_CYCLES_DIR``; it must exist.
+
+    Parameters
+    ----------
+    cycles_dir : path, optional
+        Folder of the VECTO ``.vdri`` files.
+
+    Returns
+    -------
+    pathlib.Path
+        The existing folder.
+
+    Raises
+    ------
+    InputError
+        Neither given nor set, or the folder does not exist.
+    """
     if cycles_dir is None:
         env = os.environ.get(CYCLES_DIR_ENV)
         if not env:
@@ -57,6 +73,12 @@ def load_cycle(name_or_path: str, cycles_dir: str | Path | None = None, *,
     allow_implausible : bool
         Let the plausibility warnings pass (speeds that look like m/s, CLI ``--force``); see
         :func:`truckcool.cycles.readers.check_plausible`.
+
+    Returns
+    -------
+    Cycle
+        The validated cycle (distance or time based), named after the registered name or the
+        file.
 
     Raises
     ------

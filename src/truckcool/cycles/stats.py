@@ -54,7 +54,18 @@ class CycleStats:
 
 
 def cycle_statistics(trace: DriveTrace) -> CycleStats:
-    """Compute :class:`CycleStats` of a 1 Hz drive trace."""
+    """Compute :class:`CycleStats` of a 1 Hz drive trace.
+
+    Parameters
+    ----------
+    trace : DriveTrace
+        The 1 Hz drive (``truckcool.vehicle.drive``), or a time-based cycle's trace.
+
+    Returns
+    -------
+    CycleStats
+        Distance (km), duration (s), speeds, stops, grades, climbs and acceleration events.
+    """
     v = trace.v_kmh
     still = v <= 1e-6
     stop_runs = runs(still)

@@ -374,8 +374,21 @@ def make_estimator(kind: str | None, params: Params | CircuitParams | None = Non
                    settings: EKFSettings | dict[str, Any] | None = None) -> Estimator | None:
     """The estimator named ``kind`` (None for "none"), with the filter model ``params``.
 
-    ``sensor_noise_k`` overrides the sensors' white-noise standard deviation; ``settings`` is
-    an :class:`EKFSettings` or a dict of its fields. Bad values are a one-line InputError.
+    Parameters
+    ----------
+    kind : {None, "none", "ekf"}
+        The estimator; None and "none" give no estimator (the controller sees the state).
+    params : Params or CircuitParams, optional
+        The filter's model (``run_case`` passes the controller's model).
+    sensor_noise_k : float, optional
+        The sensors' white-noise standard deviation, K, over the settings'.
+    settings : EKFSettings or dict, optional
+        The ``[estimator]`` table. Bad values are a one-line InputError.
+
+    Returns
+    -------
+    Estimator or None
+        The filter, or None for no estimator.
     """
     kind = check_kind(kind)
     if kind == "none":

@@ -65,8 +65,14 @@ def observability(x_c, u, sensors: SensorSettings | None = None,
     sensors : SensorSettings, optional
         Default: T_cl1 and T_cl2.
     params : Params or CircuitParams, optional
+        Circuit parameters of the linearisation (default: paper Appendix A).
     rel_tol : float
         Relative singular value threshold of the numerical rank.
+
+    Returns
+    -------
+    ObservabilityReport
+        Rank, normalised singular values and each state's unobservable share.
     """
     sensors = sensors or SensorSettings()
     if isinstance(params, Params):

@@ -208,8 +208,17 @@ def _groups(values: np.ndarray):
 def make_forecast(settings: ForecastSettings | None = None, *, vehicle_params=None) -> Forecast:
     """The forecast that ``settings`` (a ``[forecast]`` table) names.
 
-    ``vehicle_params`` (the run's ``[vehicle]``) is the vehicle the route forecast predicts
-    the loads of.
+    Parameters
+    ----------
+    settings : ForecastSettings, optional
+        The ``[forecast]`` table (default: perfect preview).
+    vehicle_params : VehicleParams, optional
+        The run's ``[vehicle]``: the vehicle the route forecast predicts the loads of.
+
+    Returns
+    -------
+    Forecast
+        A fresh forecast of the named kind.
     """
     s = settings or ForecastSettings()
     if s.kind == "perfect":

@@ -46,6 +46,18 @@ def build_report(out_dir: Path, *, figures: bool = True) -> ReportFiles:
 
     Tables list the manifest's scenarios in manifest order; scenarios without a record appear
     as "not run", failed ones with their error.
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+        A study folder (``study.json`` and ``scenarios/``).
+    figures : bool
+        Also draw the figures.
+
+    Returns
+    -------
+    ReportFiles
+        The paths written.
     """
     store = StudyStore(Path(out_dir))
     manifest = store.read_manifest()

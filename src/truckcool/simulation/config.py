@@ -256,7 +256,25 @@ def load_run_config(path: str | Path | None = None, *, nmpc_overrides: dict | No
                     overrides: typing.Iterable[tuple[str, Any]] = ()) -> RunConfig:
     """Read and validate a run configuration file (the defaults when ``path`` is None).
 
-    See :func:`run_config_from_dict` for ``nmpc_overrides`` and ``overrides``.
+    Parameters
+    ----------
+    path : path, optional
+        A run configuration TOML; None gives the defaults of every table.
+    nmpc_overrides : dict, optional
+        ``[nmpc]`` fields over the file's (see :func:`run_config_from_dict`).
+    overrides : iterable of (str, value)
+        ``("section.key", value)`` pairs over the file's, typed by the schema.
+
+    Returns
+    -------
+    RunConfig
+        The validated configuration.
+
+    Raises
+    ------
+    InputError
+        Unreadable TOML, an unknown table or key, a wrong type or a non-physical value,
+        naming the file and the key.
     """
     data: dict[str, Any] = read_toml(path) if path is not None else {}
     source = str(path) if path is not None else "<defaults>"
@@ -267,7 +285,24 @@ def load_run_config(path: str | Path | None = None, *, nmpc_overrides: dict | No
 def run_config_from_text(text: str | None, *, source: str = "<run config>",
                          overrides: typing.Iterable[tuple[str, Any]] = (),
                          nmpc_overrides: dict | None = None) -> RunConfig:
-    """Validate run-configuration TOML text (a study ships the file's content to workers)."""
+    """Validate run-configuration TOML text (a study ships the file's content to workers).
+
+    Parameters
+    ----------
+    text : str or None
+        TOML text; None or empty gives the defaults.
+    source : str
+        Name of the text's origin in error messages (the file name).
+    overrides : iterable of (str, value)
+        ``("section.key", value)`` pairs over the text's.
+    nmpc_overrides : dict, optional
+        ``[nmpc]`` fields over the text's.
+
+    Returns
+    -------
+    RunConfig
+        The validated configuration.
+    """
     try:
         data = tomllib.loads(text) if text else {}
     except tomllib.TOMLDecodeError as err:

@@ -26,7 +26,19 @@ from truckcool.thermal import N_X, Plant
 
 
 def disturbance_matrix(disturbances: pd.DataFrame) -> np.ndarray:
-    """The (N, 5) disturbance array in ``DISTURBANCE_NAMES`` order, checked."""
+    """The (N, 5) disturbance array in ``DISTURBANCE_NAMES`` order, checked.
+
+    Parameters
+    ----------
+    disturbances : pandas.DataFrame
+        1 Hz disturbances with at least the columns of
+        :data:`truckcool.control.base.DISTURBANCE_NAMES` (W, W, km/h, kg/s, degC).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (N, 5), float.
+    """
     missing = [c for c in ("t_s", *DISTURBANCE_NAMES) if c not in disturbances.columns]
     if missing:
         raise InputError(f"disturbances lack column(s) {', '.join(missing)}; need t_s and "
@@ -46,6 +58,18 @@ def initial_state(disturbances: pd.DataFrame, x0_c=None) -> np.ndarray:
 
     Default (the paper is silent): every node soaked at the ambient temperature of the first
     second, a vehicle that has stood in the heat. The same for every controller.
+
+    Parameters
+    ----------
+    disturbances : pandas.DataFrame
+        The run's 1 Hz disturbances (its first ``t_amb_c`` is the soak temperature).
+    x0_c : array_like, optional
+        Explicit [T_M, T_oil, T_aux, T_cl1, T_cl2], degC.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (5,), degC.
     """
     if x0_c is not None:
         x0 = np.asarray(x0_c, dtype=float).reshape(-1)

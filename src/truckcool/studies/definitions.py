@@ -76,7 +76,24 @@ def compare_scenarios(cycles: Sequence[str] = PAPER_CYCLES,
                       ambients_c: Sequence[float] = PAPER_AMBIENTS_C,
                       controllers: Sequence[str] = PAPER_CONTROLLERS,
                       duration_s: float | None = None) -> list[Scenario]:
-    """The comparison matrix cycles x ambients x controllers (27 runs by default)."""
+    """The comparison matrix cycles x ambients x controllers (27 runs by default).
+
+    Parameters
+    ----------
+    cycles : sequence of str
+        Cycle names or paths (default: the paper's three).
+    ambients_c : sequence of float
+        Ambient temperatures, degC (default 30, 35, 40).
+    controllers : sequence of str
+        Controller kinds (default rb, pi, nmpc).
+    duration_s : float, optional
+        Truncate every cycle to its first seconds.
+
+    Returns
+    -------
+    list of Scenario
+        In table order: cycle, then ambient, then controller.
+    """
     return [Scenario.make(check_cycle(c), a, k, duration_s=duration_s, label=k)
             for c in cycles for a in ambients_c for k in controllers]
 
@@ -84,7 +101,24 @@ def compare_scenarios(cycles: Sequence[str] = PAPER_CYCLES,
 def horizon_scenarios(cycle: str = STUDY_CYCLE, ambient_c: float = STUDY_AMBIENT_C,
                       configs: Sequence[HorizonConfig] = TABLE6_CONFIGS,
                       duration_s: float | None = None) -> list[Scenario]:
-    """One NMPC run per Table 6 configuration (K1, K2 at their Table 8 values)."""
+    """One NMPC run per Table 6 configuration (K1, K2 at their Table 8 values).
+
+    Parameters
+    ----------
+    cycle : str
+        Cycle of the study (default ``selv-like``).
+    ambient_c : float
+        Ambient temperature, degC (default 40).
+    configs : sequence of HorizonConfig
+        Sample time and horizons per test (default: Table 6).
+    duration_s : float, optional
+        Truncate the cycle to its first seconds.
+
+    Returns
+    -------
+    list of Scenario
+        One per configuration, labelled with its test name.
+    """
     return [Scenario.make(check_cycle(cycle), ambient_c, "nmpc", nmpc=h.overrides(),
                           duration_s=duration_s, label=h.test) for h in configs]
 
@@ -92,7 +126,26 @@ def horizon_scenarios(cycle: str = STUDY_CYCLE, ambient_c: float = STUDY_AMBIENT
 def weight_scenarios(cycle: str = STUDY_CYCLE, ambient_c: float = STUDY_AMBIENT_C,
                      configs: Sequence[WeightConfig] = TABLE7_CONFIGS,
                      duration_s: float | None = None, baselines: bool = True) -> list[Scenario]:
-    """One NMPC run per Table 7 weight pair, plus the RB and PI baselines of section 3.12."""
+    """One NMPC run per Table 7 weight pair, plus the RB and PI baselines of section 3.12.
+
+    Parameters
+    ----------
+    cycle : str
+        Cycle of the study (default ``selv-like``).
+    ambient_c : float
+        Ambient temperature, degC (default 40).
+    configs : sequence of WeightConfig
+        K1 (1/K^2) and K2 (1/(W s)) pairs (default: Table 7).
+    duration_s : float, optional
+        Truncate the cycle to its first seconds.
+    baselines : bool
+        Also run the RB and PI controllers.
+
+    Returns
+    -------
+    list of Scenario
+        The NMPC runs (labelled with their weights), then PI and RB.
+    """
     runs = [Scenario.make(check_cycle(cycle), ambient_c, "nmpc",
                           nmpc={"k1": w.k1, "k2": w.k2}, duration_s=duration_s, label=w.label)
             for w in configs]

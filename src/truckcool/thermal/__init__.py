@@ -76,6 +76,20 @@ def heat_flows(x, u, params: Params | CircuitParams | None = None) -> dict:
     (auxiliaries to coolant), ``q_advection_w`` (coolant cl1 -> cl2), ``mdot_cl_kg_s``,
     ``mdot_air_kg_s``, ``eps_phx``, ``eps_rad``, ``ua_phx_w_per_k``, ``ua_rad_w_per_k``.
     Values are floats for a single point, arrays of shape (N,) for N points.
+
+    Parameters
+    ----------
+    x : array_like, shape (5,) or (N, 5)
+        States [T_M, T_oil, T_aux, T_cl1, T_cl2], degC.
+    u : array_like, shape (7,) or (N, 7)
+        Inputs in the order of Eq. 31 (W, W, km/h, kg/s, degC, rpm, rpm).
+    params : Params or CircuitParams, optional
+        Circuit parameters (default: paper Appendix A).
+
+    Returns
+    -------
+    dict
+        The named flows above.
     """
     xs, us = _columns(x, N_X, "x"), _columns(u, N_U, "u")
     (out,) = evaluate_columns(model().flows, xs, us, _p(params)[:, None], shared=(2,))
@@ -84,7 +98,20 @@ def heat_flows(x, u, params: Params | CircuitParams | None = None) -> dict:
 
 
 def stored_heat_j(x, params: Params | CircuitParams | None = None):
-    """Heat stored in the five nodes relative to 0 degC, J (float, or array for (N, 5))."""
+    """Heat stored in the five nodes relative to 0 degC, J (float, or array for (N, 5)).
+
+    Parameters
+    ----------
+    x : array_like, shape (5,) or (N, 5)
+        States [T_M, T_oil, T_aux, T_cl1, T_cl2], degC.
+    params : Params or CircuitParams, optional
+        Circuit parameters (default: paper Appendix A).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Stored heat, J.
+    """
     xs = _columns(x, N_X, "x")
     (out,) = evaluate_columns(model().stored_heat, xs, _p(params)[:, None], shared=(1,))
     out = out.ravel()

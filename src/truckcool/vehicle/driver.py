@@ -431,6 +431,11 @@ def drive(cycle: Cycle, vehicle_params: VehicleParams | None = None,
     torque_limits : truckcool.vehicle.maps.TorqueLimits, optional
         Motor drive limit (default: the shipped surrogate curve).
 
+    Returns
+    -------
+    DriveTrace
+        The 1 Hz drive.
+
     Raises
     ------
     InputError
