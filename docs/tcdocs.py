@@ -19,7 +19,8 @@ OUT = DOCS / "_build" / "examples"
 """Where the executed examples write their output folders."""
 
 
-def truckcool(args: str, *, check: bool = True) -> subprocess.CompletedProcess:
+def truckcool(args: str, *, check: bool = True, tail: bool = False
+              ) -> subprocess.CompletedProcess:
     """Run ``truckcool ARGS`` (this checkout's source), print the command line and its output.
 
     Parameters
@@ -29,6 +30,9 @@ def truckcool(args: str, *, check: bool = True) -> subprocess.CompletedProcess:
         from :data:`OUT`.
     check : bool
         Raise when the exit status is not 0 (the page's build then fails).
+    tail : bool
+        Print only the output's last line (a study's summary; its tables are shown rendered
+        with :func:`tables`).
 
     Returns
     -------
@@ -42,6 +46,8 @@ def truckcool(args: str, *, check: bool = True) -> subprocess.CompletedProcess:
     proc = subprocess.run([sys.executable, "-m", "truckcool.cli.main", *shlex.split(args)],
                           cwd=OUT, env=env, capture_output=True, text=True)
     text = (proc.stdout + proc.stderr).rstrip()
+    if tail:
+        text = text.splitlines()[-1] if text else ""
     if text:
         print(text)
     if proc.returncode:
@@ -79,3 +85,23 @@ def section_table(name: str):
         rows.append(f"| `{key}` | `{default}` | {extra.get('unit', '')} | {text} | "
                     f"{extra.get('source', '')} |")
     return Markdown("\n".join(rows))
+
+
+def tables(study: str):
+    """A study folder's ``tables.md``, rendered (its headings as bold lines, not page sections).
+
+    Parameters
+    ----------
+    study : str
+        The study folder, relative to :data:`OUT`.
+
+    Returns
+    -------
+    IPython.display.Markdown
+        The tables as the page shows them.
+    """
+    from IPython.display import Markdown
+
+    lines = [f"**{ln.lstrip('#').strip()}**" if ln.startswith("#") else ln
+             for ln in (OUT / study / "tables.md").read_text(encoding="utf-8").splitlines()]
+    return Markdown("\n".join(lines))
