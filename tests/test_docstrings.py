@@ -86,8 +86,9 @@ def function_problems(qualname: str, func) -> list[str]:
     if params and not has_section(doc, "Parameters"):
         problems.append("parameters")
     elif params:
-        problems += [f"parameter {p.name}" for p in params
-                     if not re.search(rf"^\s*\**{re.escape(p.name)}\b", doc, re.M)]
+        # numpydoc lets parameters share a line: ``path, line : optional``
+        problems += [f"parameter {p.name}" for p in params if not re.search(
+            rf"^\s*(?:\**\w+\s*,\s*)*\**{re.escape(p.name)}\b", doc, re.M)]
     returns = sig.return_annotation
     if returns not in (inspect.Signature.empty, None, "None") and not (
             has_section(doc, "Returns") or has_section(doc, "Yields")):
@@ -168,6 +169,27 @@ def test_the_checks_catch_a_bad_docstring():
         return x_c
 
     assert function_problems("bad", bad) == ["parameters", "returns"]
+
+    def shared(path: str, line: int) -> None:
+        """Something.
+
+        Parameters
+        ----------
+        path, line : optional
+            Where.
+        """
+
+    def missing(path: str, line: int) -> None:
+        """Something.
+
+        Parameters
+        ----------
+        path : str
+            Where.
+        """
+
+    assert function_problems("shared", shared) == []
+    assert function_problems("missing", missing) == ["parameter line"]
     assert function_problems("good", good) == []
 
     @dataclasses.dataclass

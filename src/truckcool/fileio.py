@@ -31,6 +31,11 @@ def current_umask() -> int:
     only be read by setting it (``os.umask``) and restoring it; a lock keeps two threads of
     this module from interleaving that pair, though other code calling ``os.umask`` meanwhile
     could still see the temporary value.
+
+    Returns
+    -------
+    int
+        The umask, e.g. ``0o022``.
     """
     try:
         with open("/proc/self/status", encoding="ascii") as fh:
@@ -54,6 +59,20 @@ def atomic_path(path: str | Path, *, fsync: bool = False,
     records a resumable study relies on). ``suffix`` of the temporary name defaults to the
     target's (so writers that infer the format from it work); a store that lists its records
     by suffix passes another one (e.g. ``".tmp"``) so a killed write is never taken for one.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Target file (its folder is created).
+    fsync : bool
+        Flush the file to disk before the rename (durable against power loss).
+    suffix : str, optional
+        Suffix of the temporary name (default: the target's).
+
+    Yields
+    ------
+    str
+        The temporary file name to write to.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -76,19 +95,66 @@ def atomic_path(path: str | Path, *, fsync: bool = False,
 
 def write_bytes(path: str | Path, data: bytes, *, fsync: bool = False,
                 suffix: str | None = None) -> Path:
-    """Write ``data`` to ``path`` atomically (see :func:`atomic_path` for the options)."""
+    """Write ``data`` to ``path`` atomically (see :func:`atomic_path` for the options).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Target file (its folder is created).
+    data : bytes
+        The content.
+    fsync : bool
+        Flush the file to disk before the rename (durable against power loss).
+    suffix : str, optional
+        Suffix of the temporary name (see :func:`atomic_path`).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     with atomic_path(path, fsync=fsync, suffix=suffix) as tmp, open(tmp, "wb") as fh:
         fh.write(data)
     return Path(path)
 
 
 def write_text(path: str | Path, text: str, *, fsync: bool = False) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    """Write ``text`` (UTF-8) to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Target file (its folder is created).
+    text : str
+        The content, written as UTF-8.
+    fsync : bool
+        Flush the file to disk before the rename (durable against power loss).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     return write_bytes(path, text.encode("utf-8"), fsync=fsync)
 
 
 def save_figure(fig, path: str | Path, **savefig_kw) -> Path:
-    """Save a matplotlib figure atomically (and close it, if pyplot manages it)."""
+    """Save a matplotlib figure atomically (and close it, if pyplot manages it).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : str or pathlib.Path
+        Target file (its folder is created).
+    **savefig_kw
+        Passed to ``Figure.savefig`` (``dpi``, ...).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     try:
         with atomic_path(path) as tmp:
             fig.savefig(tmp, **savefig_kw)
@@ -104,6 +170,16 @@ def json_safe(obj: Any) -> Any:
     """``obj`` with non-finite floats as ``None`` (JSON has none) and numpy scalars as Python's.
 
     Use before ``json.dumps(..., allow_nan=False)`` so every file is strict JSON.
+
+    Parameters
+    ----------
+    obj : object
+        Nested dicts, lists, tuples, floats, numpy scalars, ...
+
+    Returns
+    -------
+    object
+        The same structure, JSON-ready.
     """
     if isinstance(obj, float):
         return obj if obj == obj and abs(obj) != float("inf") else None
@@ -117,12 +193,42 @@ def json_safe(obj: Any) -> Any:
 
 
 def json_text(data: Any, *, indent: int | None = 2) -> str:
-    """Strict JSON text of ``data``: the one JSON policy of truckcool (non-finite as null)."""
+    """Strict JSON text of ``data``: the one JSON policy of truckcool (non-finite as null).
+
+    Parameters
+    ----------
+    data : object
+        What to serialise (see :func:`json_safe`).
+    indent : int or None
+        Indentation (None: one line).
+
+    Returns
+    -------
+    str
+        The JSON text.
+    """
     return json.dumps(json_safe(data), indent=indent, allow_nan=False)
 
 
 def write_json(path: str | Path, data: Any, *, indent: int | None = 2,
                fsync: bool = False) -> Path:
-    """Write ``data`` as strict JSON (:func:`json_text`) to ``path`` atomically."""
+    """Write ``data`` as strict JSON (:func:`json_text`) to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Target file (its folder is created).
+    data : object
+        What to serialise.
+    indent : int or None
+        Indentation (None: one line).
+    fsync : bool
+        Flush the file to disk before the rename (durable against power loss).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     return write_bytes(path, (json_text(data, indent=indent) + "\n").encode("utf-8"),
                        fsync=fsync)

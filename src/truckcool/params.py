@@ -56,6 +56,16 @@ def check_ambient_c(ambient_c: float, *, what: str = "ambient", path: str | Path
         How the value is named in the message (``--ambient``, ``column 't_amb_c'``).
     path, line : optional
         Where the value came from (a file and its line).
+
+    Returns
+    -------
+    float
+        ``ambient_c``, degC.
+
+    Raises
+    ------
+    InputError
+        Not a number, or outside the range.
     """
     lo, hi = AMBIENT_RANGE_C
     value = float(ambient_c)
@@ -69,8 +79,24 @@ def check_ambient_c(ambient_c: float, *, what: str = "ambient", path: str | Path
 def quantity(default: float, unit: str, source: str, doc: str, **bounds: float) -> Any:
     """A documented physical quantity: default, unit, source and validation bounds.
 
-    ``bounds`` are pydantic's numeric constraints (``gt``, ``ge``, ``lt``, ``le``); physical
-    masses, resistances, areas and flows get ``gt=0``.
+    Parameters
+    ----------
+    default : float
+        Default value, in ``unit``.
+    unit : str
+        Unit of the value (``"kg"``, ``"W/K"``, ...).
+    source : str
+        Where the value comes from (paper table or equation, or "surrogate").
+    doc : str
+        What the quantity is.
+    **bounds : float
+        pydantic's numeric constraints (``gt``, ``ge``, ``lt``, ``le``); physical masses,
+        resistances, areas and flows get ``gt=0``.
+
+    Returns
+    -------
+    pydantic.fields.FieldInfo
+        The field, to assign to a ``ParamsBase`` attribute.
     """
     return Field(
         default,
@@ -314,7 +340,24 @@ def _one_line(err: ValidationError, source: str, section: str, model: type[BaseM
 
 def validate_section(model: type[ParamsBase], data: dict[str, Any], *, source: str = "<params>",
                      section: str = "") -> ParamsBase:
-    """Build ``model`` from ``data``, turning pydantic's report into a one-line InputError."""
+    """Build ``model`` from ``data``, turning pydantic's report into a one-line InputError.
+
+    Parameters
+    ----------
+    model : type
+        A ``ParamsBase`` subclass (one table of the run configuration).
+    data : dict
+        The table's keys and values.
+    source : str
+        Name of the data's origin in error messages (the file).
+    section : str
+        Name of the table in error messages.
+
+    Returns
+    -------
+    ParamsBase
+        The validated table.
+    """
     if not isinstance(data, dict):
         raise InputError(f"[{section}] must be a table of key = value pairs", path=source)
     try:
@@ -324,7 +367,20 @@ def validate_section(model: type[ParamsBase], data: dict[str, Any], *, source: s
 
 
 def params_from_dict(data: dict[str, Any], *, source: str = "<params>") -> Params:
-    """Params from a nested dict ``{"circuit": {...}, "actuators": {...}}``; missing keys default."""
+    """Params from a nested dict ``{"circuit": {...}, "actuators": {...}}``; missing keys default.
+
+    Parameters
+    ----------
+    data : dict
+        The tables, as a parsed TOML file gives them.
+    source : str
+        Name of the data's origin in error messages.
+
+    Returns
+    -------
+    Params
+        The validated parameters.
+    """
     unknown = set(data) - set(Params.model_fields)
     if unknown:
         raise InputError(f"unknown section [{sorted(unknown)[0]}]; valid sections: "
@@ -337,7 +393,18 @@ def params_from_dict(data: dict[str, Any], *, source: str = "<params>") -> Param
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
-    """Parse a TOML file; a missing file or a syntax error is a one-line InputError."""
+    """Parse a TOML file; a missing file or a syntax error is a one-line InputError.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The TOML file.
+
+    Returns
+    -------
+    dict
+        The parsed tables.
+    """
     path = Path(path)
     try:
         with path.open("rb") as fh:
@@ -356,8 +423,18 @@ def read_toml(path: str | Path) -> dict[str, Any]:
 def load_params(path: str | Path, *, sections: tuple[str, ...] | None = None) -> Params:
     """Load parameter overrides from a TOML file with ``[circuit]`` and ``[actuators]`` tables.
 
-    ``sections`` names the other top-level tables the caller handles itself (e.g. a simulation
-    config file that also holds ``[nmpc]``); those are skipped here instead of refused.
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The TOML file.
+    sections : tuple of str, optional
+        The other top-level tables the caller handles itself (e.g. a simulation config file
+        that also holds ``[nmpc]``); those are skipped here instead of refused.
+
+    Returns
+    -------
+    Params
+        The parameters, defaults where the file is silent.
     """
     data = read_toml(path)
     if sections:
@@ -366,7 +443,20 @@ def load_params(path: str | Path, *, sections: tuple[str, ...] | None = None) ->
 
 
 def params_to_toml(params: Params, *, header: str = "") -> str:
-    """TOML text of every parameter, loadable by :func:`load_params`."""
+    """TOML text of every parameter, loadable by :func:`load_params`.
+
+    Parameters
+    ----------
+    params : Params
+        The parameters to write.
+    header : str
+        Comment text put at the top (one ``#`` line per line).
+
+    Returns
+    -------
+    str
+        The TOML text: the ``[circuit]`` and ``[actuators]`` tables, every key.
+    """
     lines = [f"# {h}" for h in header.splitlines()] if header else []
     for section in ("circuit", "actuators"):
         lines.append(f"\n[{section}]")
