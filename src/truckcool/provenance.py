@@ -46,13 +46,25 @@ _COMMAND_LINE: list[str] | None = None
 def set_command_line(argv: list[str]) -> None:
     """Record the command line of this process's run (the CLI's entry point calls it; a
     program calling :func:`truckcool.cli.main.main` with its own arguments is recorded as
-    ``truckcool <arguments>`` instead of its own ``sys.argv``)."""
+    ``truckcool <arguments>`` instead of its own ``sys.argv``).
+
+    Parameters
+    ----------
+    argv : list of str
+        The command line, program name first.
+    """
     global _COMMAND_LINE
     _COMMAND_LINE = list(argv)
 
 
 def command_line() -> list[str]:
-    """The recorded command line, else ``sys.argv``."""
+    """The recorded command line, else ``sys.argv``.
+
+    Returns
+    -------
+    list of str
+        The arguments, program name first.
+    """
     return list(_COMMAND_LINE if _COMMAND_LINE is not None else sys.argv)
 
 
@@ -66,6 +78,16 @@ def source_hash(root: str | Path | None = None) -> str:
     Files are hashed with their path relative to the package folder (``root``, default the
     imported package's, hashed once per process), in sorted order; ``__pycache__`` is
     skipped, so the hash changes exactly when the code or its data do.
+
+    Parameters
+    ----------
+    root : str or pathlib.Path, optional
+        The package folder (default: the imported package's).
+
+    Returns
+    -------
+    str
+        64 hex digits.
     """
     if root is None:
         return _installed_source_hash()
@@ -89,7 +111,13 @@ def _tree_hash(root: Path) -> str:
 
 
 def platform_info() -> dict[str, str]:
-    """Python, OS, machine and the numerical libraries' versions of this process."""
+    """Python, OS, machine and the numerical libraries' versions of this process.
+
+    Returns
+    -------
+    dict
+        ``{name: version or description}``.
+    """
     import numpy
 
     try:
@@ -104,7 +132,18 @@ def platform_info() -> dict[str, str]:
 
 
 def file_sha256(path: str | Path) -> str:
-    """SHA-256 hex digest of a file's content."""
+    """SHA-256 hex digest of a file's content.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+
+    Returns
+    -------
+    str
+        64 hex digits.
+    """
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
@@ -115,6 +154,18 @@ def cycle_digest(cycle: str, cycles_dir: str | Path | None = None) -> str:
     ------
     InputError
         The cycle's file (or the cycles folder) cannot be found or read.
+
+    Parameters
+    ----------
+    cycle : str
+        A named cycle or the path of a cycle file.
+    cycles_dir : str or pathlib.Path, optional
+        Folder of the VECTO files (else ``$TRUCKCOOL_CYCLES_DIR``).
+
+    Returns
+    -------
+    str
+        The hex digest, or ``generated:<name>``.
     """
     from truckcool.studies.inputs import cycle_file
 
@@ -131,19 +182,58 @@ def config_dict(config) -> dict[str, Any]:
     """Every table of a :class:`~truckcool.simulation.config.RunConfig` as plain data.
 
     ``source`` (the file name) is left out: the content, not the name, defines a run.
+
+    Parameters
+    ----------
+    config : RunConfig
+        A validated run configuration.
+
+    Returns
+    -------
+    dict
+        ``{table: {key: value}}``, JSON-ready.
     """
     return {f.name: getattr(config, f.name).model_dump(mode="json")
             for f in dataclasses.fields(config) if f.name != "source"}
 
 
 def identity_hash(identity: dict[str, Any]) -> str:
-    """SHA-256 of an identity (canonical JSON: sorted keys, non-finite as null)."""
+    """SHA-256 of an identity (canonical JSON: sorted keys, non-finite as null).
+
+    Parameters
+    ----------
+    identity : dict
+        What defines a run (configuration, options, cycle digest).
+
+    Returns
+    -------
+    str
+        64 hex digits.
+    """
     return hashlib.sha256(_canonical(identity).encode()).hexdigest()
 
 
 def run_record(kind: str, identity: dict[str, Any], options: dict[str, Any] | None = None,
                argv: list[str] | None = None) -> dict[str, Any]:
-    """The content of ``run.json`` for a folder made by command ``kind``."""
+    """The content of ``run.json`` for a folder made by command ``kind``.
+
+    Parameters
+    ----------
+    kind : str
+        The command (``simulate``, ``compare``, ``identify``, ...).
+    identity : dict
+        What defines the run (checked against the folder's record on a rerun into it).
+    options : dict, optional
+        The command's options, as given.
+    argv : list of str, optional
+        The command line (default: :func:`command_line`).
+
+    Returns
+    -------
+    dict
+        The record: command line, version, source hash, identity and its hash, options,
+        platform, UTC date.
+    """
     from truckcool.studies.scenario import package_version
 
     return {"format": RUN_FORMAT, "kind": kind,
@@ -157,7 +247,18 @@ def run_record(kind: str, identity: dict[str, Any], options: dict[str, Any] | No
 
 
 def short_hash(record: dict[str, Any]) -> str:
-    """The first :data:`SHORT_HASH_LEN` hex digits of the record's identity hash."""
+    """The first :data:`SHORT_HASH_LEN` hex digits of the record's identity hash.
+
+    Parameters
+    ----------
+    record : dict
+        A record made by :func:`run_record`.
+
+    Returns
+    -------
+    str
+        :data:`SHORT_HASH_LEN` hex digits.
+    """
     return record["identity_sha256"][:SHORT_HASH_LEN]
 
 
@@ -168,6 +269,16 @@ def read_run_json(out_dir: str | Path) -> dict[str, Any] | None:
     ------
     InputError
         The file exists but is not JSON.
+
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        An output folder.
+
+    Returns
+    -------
+    dict or None
+        The record.
     """
     path = Path(out_dir) / RUN_JSON
     try:
@@ -184,6 +295,18 @@ def first_difference(old: Any, new: Any, prefix: str = "") -> str | None:
 
     Mappings are compared on their common keys only (see the module docstring); numbers equal
     as floats agree (``40`` and ``40.0``).
+
+    Parameters
+    ----------
+    old, new : object
+        Two identities (nested dicts, lists and scalars).
+    prefix : str
+        Dotted key of ``old`` and ``new`` inside a larger identity.
+
+    Returns
+    -------
+    str or None
+        The dotted key (``nmpc.k1``), or None.
     """
     if isinstance(old, dict) and isinstance(new, dict):
         for key in sorted(set(old) & set(new)):
@@ -265,7 +388,20 @@ def _short(value: Any, limit: int = 40) -> str:
 
 
 def write_run_json(out_dir: str | Path, record: dict[str, Any]) -> Path:
-    """Write ``record`` to ``DIR/run.json`` (atomically, through the one JSON policy)."""
+    """Write ``record`` to ``DIR/run.json`` (atomically, through the one JSON policy).
+
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        The output folder (created).
+    record : dict
+        The record (:func:`run_record`).
+
+    Returns
+    -------
+    pathlib.Path
+        The path of ``run.json``.
+    """
     return write_json(Path(out_dir) / RUN_JSON, record)
 
 
@@ -275,6 +411,16 @@ def recorded_config(out_dir: str | Path):
     ``None`` when the folder has no ``run.json`` or it records no run configuration
     (``identify``); a recorded configuration that no longer validates (an older schema) is
     also ``None``: figures then fall back to the defaults.
+
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        An output folder.
+
+    Returns
+    -------
+    RunConfig or None
+        The recorded configuration.
     """
     from truckcool.simulation.config import run_config_from_dict
 
