@@ -77,7 +77,13 @@ class _CompileError(Exception):
 
 
 def cache_dir() -> Path:
-    """The library cache: ``$TRUCKCOOL_CACHE_DIR``, default ``~/.cache/truckcool``."""
+    """The library cache: ``$TRUCKCOOL_CACHE_DIR``, default ``~/.cache/truckcool``.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder (not created here).
+    """
     return Path(os.environ.get("TRUCKCOOL_CACHE_DIR", Path.home() / ".cache" / "truckcool"))
 
 
@@ -88,6 +94,11 @@ def cache_limit_bytes() -> int:
     ------
     InputError
         The variable is not a non-negative number.
+
+    Returns
+    -------
+    int
+        The bound, bytes.
     """
     raw = os.environ.get(CACHE_MAX_MB_ENV, "").strip()
     if not raw:
@@ -207,6 +218,16 @@ def compiled(fun: ca.Function) -> ca.Function:
     """``fun`` as native code (same name, inputs and outputs), or ``fun`` itself if it cannot be.
 
     See the module docstring for when it falls back to ``fun`` and what it warns.
+
+    Parameters
+    ----------
+    fun : casadi.Function
+        The function to compile.
+
+    Returns
+    -------
+    casadi.Function
+        The compiled function (loaded from the cache), or ``fun``.
     """
     lib = library(fun)
     return fun if lib is None else ca.external(fun.name(), str(lib))
@@ -219,6 +240,16 @@ def library(fun: ca.Function) -> Path | None:
     the per-call cost of ``casadi.external`` from Python). None without a compiler, with
     ``TRUCKCOOL_NO_COMPILE=1`` or when compiling failed (then with a :class:`CompileWarning`).
     The library stays in use, safe from eviction, for the life of this process.
+
+    Parameters
+    ----------
+    fun : casadi.Function
+        The function.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The shared library.
     """
     cc = _compiler()
     if cc is None:
@@ -360,6 +391,16 @@ def evict(limit_bytes: int) -> list[Path]:
     """Remove least recently used libraries not in use until the cache holds ``limit_bytes``.
 
     Returns the removed libraries. Also removes staging files of compiles killed long ago.
+
+    Parameters
+    ----------
+    limit_bytes : int
+        Size the cache is brought down to, bytes.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The removed libraries.
     """
     root = cache_dir()
     if not root.is_dir():
@@ -400,7 +441,13 @@ class CacheInfo:
 
 
 def cache_info() -> CacheInfo:
-    """Describe the cache (nothing is created)."""
+    """Describe the cache (nothing is created).
+
+    Returns
+    -------
+    CacheInfo
+        Directory, libraries, size and limit.
+    """
     root = cache_dir()
     libs = _libraries(root) if root.is_dir() else []
     try:
@@ -413,7 +460,13 @@ def cache_info() -> CacheInfo:
 
 
 def clear_cache() -> tuple[int, int]:
-    """Remove every library not in use (and the compile log); return (removed, kept in use)."""
+    """Remove every library not in use (and the compile log); return (removed, kept in use).
+
+    Returns
+    -------
+    tuple of int
+        (libraries removed, libraries kept because a process has them loaded).
+    """
     root = cache_dir()
     if not root.is_dir():
         return 0, 0
@@ -444,6 +497,20 @@ def evaluate_columns(fun: ca.Function, *args, shared: tuple[int, ...] = ()) -> l
     point. CasADi's implicit column repetition evaluates point by point from Python's side;
     a ``map`` over fixed chunks is several times faster for long series (a 9.7 h day at 1 Hz).
     Returns one (n_out, N) array per output of ``fun``.
+
+    Parameters
+    ----------
+    fun : casadi.Function
+        The function.
+    *args : array_like
+        One (n_in_i, N) array per input (or one column, for a shared input).
+    shared : tuple of int
+        Indices of the inputs that are the same for every point.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        One (n_out, N) array per output.
     """
     cols = [np.atleast_2d(np.asarray(a, dtype=float)) for a in args]
     n = max(c.shape[1] for i, c in enumerate(cols) if i not in shared)

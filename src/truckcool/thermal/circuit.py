@@ -58,7 +58,18 @@ HEAT_FLOW_NAMES = (
 
 
 def param_namespace(p) -> SimpleNamespace:
-    """Attribute access to a symbolic (or numeric) parameter vector laid out like CircuitParams."""
+    """Attribute access to a symbolic (or numeric) parameter vector laid out like CircuitParams.
+
+    Parameters
+    ----------
+    p : casadi.SX or array_like
+        Parameter vector in :class:`~truckcool.params.CircuitParams` order.
+
+    Returns
+    -------
+    types.SimpleNamespace
+        ``ns.<parameter name>`` is the vector's element.
+    """
     return SimpleNamespace(**{n: p[i] for i, n in enumerate(CircuitParams.names())})
 
 
@@ -105,6 +116,20 @@ def circuit_expressions(x, u, c) -> dict:
 
     ``c`` gives attribute access to the parameters (a CircuitParams, or the namespace of a
     symbolic vector from :func:`param_namespace`).
+
+    Parameters
+    ----------
+    x : casadi.SX
+        States [T_M, T_oil, T_aux, T_cl1, T_cl2], degC.
+    u : casadi.SX
+        Inputs in the order of Eq. 31 (W, W, km/h, kg/s, degC, rpm, rpm).
+    c : CircuitParams or namespace
+        The parameters.
+
+    Returns
+    -------
+    dict
+        ``xdot`` (K/s) and the named heat flows (W) and mass flows (kg/s).
     """
     t_m, t_oil, t_aux, t_cl1, t_cl2 = (x[i] for i in range(N_X))
     q_loss_m, q_loss_aux, v_kmh, mdot_oil, t_amb, n_fan, n_pump = (u[i] for i in range(N_U))
@@ -163,7 +188,20 @@ def circuit_expressions(x, u, c) -> dict:
 
 
 def stored_heat_expr(x, c):
-    """Heat stored in the five nodes relative to 0 degC, J (the integral of m c(T) dT)."""
+    """Heat stored in the five nodes relative to 0 degC, J (the integral of m c(T) dT).
+
+    Parameters
+    ----------
+    x : casadi.SX or array_like
+        States [T_M, T_oil, T_aux, T_cl1, T_cl2], degC.
+    c : CircuitParams or namespace
+        The parameters (masses, heat-capacity fits).
+
+    Returns
+    -------
+    casadi.SX or float
+        Stored heat, J.
+    """
     t_m, t_oil, t_aux, t_cl1, t_cl2 = (x[i] for i in range(N_X))
 
     def linear_c(m, t, slope, intercept):
@@ -196,7 +234,13 @@ class CircuitModel:
 
 
 def build_model() -> CircuitModel:
-    """Build the symbolic model once (cheap; see :func:`model` for the cached instance)."""
+    """Build the symbolic model once (cheap; see :func:`model` for the cached instance).
+
+    Returns
+    -------
+    CircuitModel
+        The CasADi functions of the circuit.
+    """
     x = ca.SX.sym("x", N_X)
     u = ca.SX.sym("u", N_U)
     p = ca.SX.sym("p", len(CircuitParams.names()))

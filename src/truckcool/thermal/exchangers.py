@@ -14,7 +14,18 @@ _PHI_SERIES_BELOW = 1e-4
 
 
 def phi(z):
-    """(1 - exp(-z)) / z with phi(0) = 1, smooth and NaN-free in value and derivatives."""
+    """(1 - exp(-z)) / z with phi(0) = 1, smooth and NaN-free in value and derivatives.
+
+    Parameters
+    ----------
+    z : float or casadi.SX
+        Argument, >= 0.
+
+    Returns
+    -------
+    float or casadi.SX
+        phi(z).
+    """
     small = ca.fabs(z) < _PHI_SERIES_BELOW
     # The unused branch is evaluated too (and differentiated): give it a harmless argument.
     z_safe = ca.if_else(small, 1.0, z)
@@ -26,6 +37,18 @@ def effectiveness_counterflow(ntu, cr):
 
     Rewritten as NTU phi(z) / (NTU phi(z) + exp(-z)), z = NTU (1 - Cr), which equals the
     textbook form for Cr < 1 and tends to its limit NTU / (1 + NTU) at Cr = 1.
+
+    Parameters
+    ----------
+    ntu : float or casadi.SX
+        Number of transfer units UA / C_min.
+    cr : float or casadi.SX
+        Capacity-rate ratio C_min / C_max, 0..1.
+
+    Returns
+    -------
+    float or casadi.SX
+        Effectiveness, 0..1.
     """
     z = ntu * (1 - cr)
     a = ntu * phi(z)
@@ -36,16 +59,50 @@ def effectiveness_crossflow_unmixed(ntu, cr):
     """Crossflow, both fluids unmixed: eps = 1 - exp((1/Cr) NTU^0.22 (exp(-Cr NTU^0.78) - 1)).
 
     Rewritten as 1 - exp(-NTU phi(Cr NTU^0.78)), which tends to 1 - exp(-NTU) at Cr = 0.
+
+    Parameters
+    ----------
+    ntu : float or casadi.SX
+        Number of transfer units UA / C_min.
+    cr : float or casadi.SX
+        Capacity-rate ratio C_min / C_max, 0..1.
+
+    Returns
+    -------
+    float or casadi.SX
+        Effectiveness, 0..1.
     """
     return 1 - ca.exp(-ntu * phi(cr * ntu**0.78))
 
 
 def capacity_rates(c_a, c_b):
-    """(C_min, Cr) of two heat-capacity rates (W/K)."""
+    """(C_min, Cr) of two heat-capacity rates (W/K).
+
+    Parameters
+    ----------
+    c_a, c_b : float or casadi.SX
+        Heat-capacity rates mdot c_p of the two streams, W/K.
+
+    Returns
+    -------
+    tuple
+        (C_min in W/K, Cr = C_min / C_max).
+    """
     c_min = ca.fmin(c_a, c_b)
     return c_min, c_min / ca.fmax(c_a, c_b)
 
 
 def series_conductance(*conductances):
-    """Overall conductance UA (W/K) of conductances in series: 1/UA = sum 1/G_i."""
+    """Overall conductance UA (W/K) of conductances in series: 1/UA = sum 1/G_i.
+
+    Parameters
+    ----------
+    *conductances : float or casadi.SX
+        Conductances G_i, W/K.
+
+    Returns
+    -------
+    float or casadi.SX
+        UA, W/K.
+    """
     return 1 / sum(1 / g for g in conductances)

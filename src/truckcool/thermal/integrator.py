@@ -33,6 +33,24 @@ def rosenbrock_step_expr(f, jac_x, x, u, p, h):
 
     ``jac_x(x, u, p)`` is the Jacobian of ``f`` with respect to ``x``. The 5x5 iteration matrix
     is inverted once and reused by the four stages.
+
+    Parameters
+    ----------
+    f, jac_x : callable
+        Right-hand side ``f(x, u, p)`` (K/s) and its Jacobian in ``x``.
+    x : casadi.SX
+        State at the start of the step, degC.
+    u : casadi.SX
+        Inputs, held over the step.
+    p : casadi.SX
+        Parameter vector.
+    h : float or casadi.SX
+        Step length, s.
+
+    Returns
+    -------
+    casadi.SX
+        State at the end of the step, degC.
     """
     f0 = f(x, u, p)
     w_inv = ca.inv(ca.DM.eye(N_X) / (GAMMA * h) - jac_x(x, u, p))
@@ -79,7 +97,20 @@ def substeps_expr(x, u, p, dt, n_substeps: int):
 
 
 def step_function(n_substeps: int, name: str = "circuit_step") -> ca.Function:
-    """``F(x, u, p, dt) -> x_next``: ``n_substeps`` Rosenbrock steps of dt / n_substeps each."""
+    """``F(x, u, p, dt) -> x_next``: ``n_substeps`` Rosenbrock steps of dt / n_substeps each.
+
+    Parameters
+    ----------
+    n_substeps : int
+        Rosenbrock steps per call.
+    name : str
+        Name of the CasADi function (part of its cache key).
+
+    Returns
+    -------
+    casadi.Function
+        ``F(x, u, p, dt) -> x_next``.
+    """
     x = ca.SX.sym("x", N_X)
     u = ca.SX.sym("u", N_U)
     p = ca.SX.sym("p", model().p.numel())
