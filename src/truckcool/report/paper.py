@@ -98,7 +98,18 @@ WEIGHT_BASELINES_KWH_PER_KM = {"pi": 0.03640, "rb": 0.03532}
 
 
 def reduction_pct(e_base: float, e_nmpc: float) -> float:
-    """Energy reduction of NMPC against a baseline, % (paper Tables 12, 14, 16)."""
+    """Energy reduction of NMPC against a baseline, % (paper Tables 12, 14, 16).
+
+    Parameters
+    ----------
+    e_base, e_nmpc : float
+        Energies (or specific energies) of the baseline and of the NMPC, same unit.
+
+    Returns
+    -------
+    float
+        ``100 (e_base - e_nmpc) / e_base``, %.
+    """
     return 100.0 * (e_base - e_nmpc) / e_base
 
 

@@ -49,7 +49,18 @@ _VARIANT_COLORS = ("#1f77b4", "#d62728", "#8c564b", "#e377c2", "#17becf", "#bcbd
 
 
 def controller_style(controller: str) -> LineStyle:
-    """The :class:`LineStyle` of a controller (a neutral one for unknown names)."""
+    """The :class:`LineStyle` of a controller (a neutral one for unknown names).
+
+    Parameters
+    ----------
+    controller : str
+        A controller kind (``rb``, ``pi``, ``pi-tuned``, ``nmpc``).
+
+    Returns
+    -------
+    LineStyle
+        Colour, dash and display name.
+    """
     return _STYLES.get(controller, LineStyle(controller, "#7f7f7f", "-", "solid", 1.5, 3))
 
 
@@ -59,6 +70,16 @@ def line_styles(keys: Sequence[tuple[str, str]]) -> dict[tuple[str, str], LineSt
     Distinct controllers keep their own style; several lines of one controller (the NMPC
     variants of a horizon or weight study) get distinct colours and dash patterns, named
     ``NMPC <label>``.
+
+    Parameters
+    ----------
+    keys : sequence of (str, str)
+        ``(controller, label)`` of each line.
+
+    Returns
+    -------
+    dict
+        ``{(controller, label): LineStyle}``.
     """
     per_ctrl: dict[str, list[tuple[str, str]]] = {}
     for key in keys:
@@ -81,6 +102,16 @@ def time_scale(duration_s: float) -> tuple[float, str]:
     """(seconds per unit, unit) of a time axis for a run of ``duration_s``: s, min or h.
 
     Up to 15 min in seconds, up to 3 h in minutes, longer runs in hours.
+
+    Parameters
+    ----------
+    duration_s : float
+        Length of the run, s.
+
+    Returns
+    -------
+    tuple
+        (seconds per unit, unit name).
     """
     if duration_s <= 900.0:
         return 1.0, "s"
@@ -114,6 +145,18 @@ def t_cl1_guides(controllers: Sequence[str], config=None) -> list[Guide]:
     does not: it switches its fan on and off at ``fan_on_c`` / ``fan_off_c``
     (``[rule_based]``). Equal lines of several controllers are drawn once, labelled with all
     their names; the labels name the controller only when more than one is drawn.
+
+    Parameters
+    ----------
+    controllers : sequence of str
+        Controller kinds drawn together.
+    config : RunConfig, optional
+        The run configuration whose settings the guides show (default: the defaults).
+
+    Returns
+    -------
+    list of Guide
+        The guides, the 60 degC limit last.
     """
     from truckcool.simulation.config import RunConfig
 
@@ -148,6 +191,13 @@ def draw_guides_mpl(ax, guides: Sequence[Guide]) -> None:
 
     Labels sit at the left end, where a warm-up starts well below them, on a translucent
     background (the limit's below its line, inside the axes).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axis.
+    guides : sequence of Guide
+        Horizontal lines with their labels.
     """
     for g in guides:
         ax.axhline(g.value_c, **GUIDE_MPL[g.kind], zorder=1)
@@ -164,5 +214,18 @@ HEAT_LOAD_LABEL = "heat load 2 Q_loss_M + Q_loss_aux"
 
 def heat_load_w(q_loss_m_w, q_loss_aux_w):
     """Heat the drivetrain puts into the MT circuit, W: both motors' losses and the auxiliary
-    (inverters, fuel-cell auxiliaries) losses, as the circuit model takes them."""
+    (inverters, fuel-cell auxiliaries) losses, as the circuit model takes them.
+
+    Parameters
+    ----------
+    q_loss_m_w : float or array_like
+        Loss of one motor, W (the circuit holds two).
+    q_loss_aux_w : float or array_like
+        Auxiliary losses, W.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Heat load, W.
+    """
     return 2.0 * q_loss_m_w + q_loss_aux_w

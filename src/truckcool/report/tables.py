@@ -29,6 +29,16 @@ def results_frame(records: Sequence[dict[str, Any] | None]) -> pd.DataFrame:
 
     The spec's ``cycle``/``ambient_c``/``controller`` are authoritative (they also exist for
     failed runs); list-valued summary entries are joined with ``;``.
+
+    Parameters
+    ----------
+    records : sequence of dict or None
+        Scenario records (``scenarios/<id>.json``); None entries are skipped.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The results table (``results.csv``).
     """
     rows = []
     for rec in records:
@@ -71,13 +81,39 @@ def _num(x: Any) -> float | None:
 
 
 def fmt(x: Any, digits: int = 2) -> str:
-    """A number with ``digits`` decimals, ``-`` for missing."""
+    """A number with ``digits`` decimals, ``-`` for missing.
+
+    Parameters
+    ----------
+    x : object
+        A number, or None/NaN/text for missing.
+    digits : int
+        Decimals.
+
+    Returns
+    -------
+    str
+        The formatted number.
+    """
     v = _num(x)
     return "-" if v is None else f"{v:.{digits}f}"
 
 
 def md_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    """A GitHub-flavoured Markdown pipe table."""
+    """A GitHub-flavoured Markdown pipe table.
+
+    Parameters
+    ----------
+    headers : sequence of str
+        Column titles.
+    rows : sequence of sequence of str
+        Cells, row by row.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     lines = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
     lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
     return "\n".join(lines)
@@ -106,7 +142,24 @@ def _truncation_note(df: pd.DataFrame) -> str:
 
 def energy_table(df: pd.DataFrame, cycle: str, ambients_c: Sequence[float],
                  controllers: Sequence[str]) -> str:
-    """Tables 12/14/16: e_CS, reduction of NMPC against each baseline, mean/max T_cl1."""
+    """Tables 12/14/16: e_CS, reduction of NMPC against each baseline, mean/max T_cl1.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The study's results frame (:func:`results_frame`).
+    cycle : str
+        The cycle of the table.
+    ambients_c : sequence of float
+        Ambient temperatures (rows), degC.
+    controllers : sequence of str
+        Controllers (rows), in table order.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     ref = paper.ENERGY_TABLES.get(cycle, {})
     headers = ["T_amb (degC)", "Controller", "e_CS (kWh/km)", "NMPC red. (%)",
                "mean T_cl1 (degC)", "max T_cl1 (degC)", "paper e_CS", "paper red. (%)",
@@ -136,7 +189,24 @@ def energy_table(df: pd.DataFrame, cycle: str, ambients_c: Sequence[float],
 
 def component_table(df: pd.DataFrame, cycle: str, ambients_c: Sequence[float],
                     controllers: Sequence[str]) -> str:
-    """Tables 13/15/17: component mean/max against their limits (`!` marks a violation)."""
+    """Tables 13/15/17: component mean/max against their limits (`!` marks a violation).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The study's results frame (:func:`results_frame`).
+    cycle : str
+        The cycle of the table.
+    ambients_c : sequence of float
+        Ambient temperatures (rows), degC.
+    controllers : sequence of str
+        Controllers (rows), in table order.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     headers = ["Controller", "T_amb (degC)"]
     for _, label, _ in COMPONENTS:
         headers += [f"{label} mean", f"{label} max"]
@@ -159,7 +229,24 @@ def component_table(df: pd.DataFrame, cycle: str, ambients_c: Sequence[float],
 
 def compare_markdown(df: pd.DataFrame, cycles: Sequence[str], ambients_c: Sequence[float],
                      controllers: Sequence[str]) -> str:
-    """The whole ``tables.md`` of a comparison study."""
+    """The whole ``tables.md`` of a comparison study.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The study's results frame (:func:`results_frame`).
+    cycles : sequence of str
+        Cycles, one section each.
+    ambients_c : sequence of float
+        Ambient temperatures, degC.
+    controllers : sequence of str
+        Controllers, in table order.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     out = ["# Controller comparison (paper sections 4.2-4.4)", _truncation_note(df),
            "NMPC red. = 100 (e_CS,baseline - e_CS,NMPC) / e_CS,baseline, in the baseline's "
            "row. `!` marks a limit violation (T_cl1 max <= 60 degC; components strict).", ""]
@@ -175,7 +262,18 @@ def compare_markdown(df: pd.DataFrame, cycles: Sequence[str], ambients_c: Sequen
 
 
 def horizons_markdown(df: pd.DataFrame) -> str:
-    """Table 6 beside ours: E_CS and wall time per (Ts, p, c)."""
+    """Table 6 beside ours: E_CS and wall time per (Ts, p, c).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The study's results frame (:func:`results_frame`).
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     headers = ["Test", "Ts (s)", "p", "c", "t_WC (s)", "E_CS (kWh)", "e_CS (kWh/km)",
                "solve mean / p99 (ms)", "RTF", "paper t_WC (s)", "paper E_CS (kWh)"]
     rows = []
@@ -203,7 +301,18 @@ def horizons_markdown(df: pd.DataFrame) -> str:
 
 
 def weights_markdown(df: pd.DataFrame) -> str:
-    """Table 7 beside ours: mean/max T_cl1, E_CS, e_CS and which violate 60 degC."""
+    """Table 7 beside ours: mean/max T_cl1, E_CS, e_CS and which violate 60 degC.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The study's results frame (:func:`results_frame`).
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     headers = ["K1", "K2", "mean T_cl1", "max T_cl1", "E_CS (kWh)", "e_CS (kWh/km)",
                "> 60 degC", "paper mean / max T_cl1", "paper E_CS", "paper e_CS", "paper > 60"]
     rows, base_rows = [], []
@@ -234,7 +343,20 @@ def weights_markdown(df: pd.DataFrame) -> str:
 
 
 def scenarios_markdown(df: pd.DataFrame, title: str) -> str:
-    """Any other study (e.g. a parameter sweep built with the Python API): one row per run."""
+    """Any other study (e.g. a parameter sweep built with the Python API): one row per run.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The study's results frame (:func:`results_frame`).
+    title : str
+        Heading of the table.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     headers = ["Scenario", "Cycle", "T_amb (degC)", "Controller", "E_CS (kWh)", "e_CS (kWh/km)",
                "mean / max T_cl1", "max T_aux / T_M / T_oil", "limits"]
     rows = []

@@ -402,7 +402,13 @@ class DaskPool:
 
 
 def default_jobs() -> int:
-    """Cores this process may use (``sched_getaffinity``, else ``cpu_count``)."""
+    """Cores this process may use (``sched_getaffinity``, else ``cpu_count``).
+
+    Returns
+    -------
+    int
+        Number of cores, at least 1.
+    """
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not Linux
@@ -443,7 +449,20 @@ class ExecutionConfig:
 
 @contextmanager
 def open_pool(config: ExecutionConfig, n_tasks: int) -> Iterator[Pool]:
-    """Open the pool ``config`` asks for (never more local processes than tasks)."""
+    """Open the pool ``config`` asks for (never more local processes than tasks).
+
+    Parameters
+    ----------
+    config : ExecutionConfig
+        Where to run.
+    n_tasks : int
+        Number of tasks to run (bounds the local processes).
+
+    Yields
+    ------
+    Pool
+        The open pool; closed on leaving the block.
+    """
     if config.scheduler:
         try:
             from distributed import Client

@@ -36,7 +36,23 @@ class StudyFiles:
 
 
 def check_cycle(name: str) -> str:
-    """Return ``name`` if it is a named cycle or an existing cycle file, else raise."""
+    """Return ``name`` if it is a named cycle or an existing cycle file, else raise.
+
+    Parameters
+    ----------
+    name : str
+        A cycle name or path.
+
+    Returns
+    -------
+    str
+        ``name``.
+
+    Raises
+    ------
+    InputError
+        Neither a named cycle nor an existing file.
+    """
     if name in CYCLE_NAMES or Path(name).expanduser().is_file():
         return name
     raise InputError(f"unknown cycle '{name}'; valid: {', '.join(CYCLE_NAMES)}, or the path "
@@ -45,7 +61,20 @@ def check_cycle(name: str) -> str:
 
 def cycle_file(cycle: str, cycles_dir: str | Path | None = None) -> Path | None:
     """The file a cycle is read from: a VECTO file of ``cycles_dir`` (else
-    ``$TRUCKCOOL_CYCLES_DIR``), the path itself, or ``None`` for a generated cycle."""
+    ``$TRUCKCOOL_CYCLES_DIR``), the path itself, or ``None`` for a generated cycle.
+
+    Parameters
+    ----------
+    cycle : str
+        A cycle name or path.
+    cycles_dir : str or pathlib.Path, optional
+        Folder of the VECTO files.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The file.
+    """
     if cycle in VECTO_FILES:
         return resolve_cycles_dir(cycles_dir) / VECTO_FILES[cycle]
     if cycle in CYCLE_NAMES:
@@ -64,6 +93,18 @@ def resolve_inputs(files: StudyFiles, cycles: list[str]) -> dict[str, ScenarioIn
     ------
     InputError
         Unknown cycle, missing cycles directory or file, unreadable parameter file.
+
+    Parameters
+    ----------
+    files : StudyFiles
+        The study's parameter file and cycles folder.
+    cycles : list of str
+        The cycles the scenarios use.
+
+    Returns
+    -------
+    dict
+        ``{cycle: ScenarioInputs}``.
     """
     params_text = None
     params_name = "params.toml"

@@ -93,6 +93,8 @@ def run_study(kind: str, scenarios: Sequence[Scenario], out_dir: Path, *,
         Save the decimated time series of each scenario (needed for the T_cl1 figures).
     progress : bool
         Show a rich progress bar with ETA on stderr.
+    console : rich.console.Console, optional
+        Where the progress bar and messages go (default: stderr).
     manifest_extra : dict, optional
         Additional manifest entries (e.g. the matrix axes, for table order).
 

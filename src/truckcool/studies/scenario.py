@@ -59,7 +59,13 @@ def _sha256(data: bytes | str) -> str:
 
 
 def package_version() -> str:
-    """The installed truckcool version (part of every fingerprint)."""
+    """The installed truckcool version (part of every fingerprint).
+
+    Returns
+    -------
+    str
+        The version string (``unknown`` when it cannot be determined).
+    """
     try:
         return version("truckcool")
     except PackageNotFoundError:  # running from a source tree without metadata
@@ -254,6 +260,18 @@ def fingerprint(scenario: Scenario, inputs: ScenarioInputs) -> str:
     package version, the package's code and shipped data (:func:`code_fingerprint` of the
     code running this process, the same code the local workers import) and the cycle file's
     content.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    inputs : ScenarioInputs
+        Its file contents (run configuration, cycle file).
+
+    Returns
+    -------
+    str
+        64 hex digits.
     """
     parts = {
         "spec": scenario.spec(),

@@ -36,7 +36,15 @@ RECORD_FORMAT = 1
 
 
 def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that ``path`` is never seen half-written (and fsynced)."""
+    """Write ``data`` to ``path`` so that ``path`` is never seen half-written (and fsynced).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        Target file.
+    data : bytes
+        The content.
+    """
     write_bytes(path, data, fsync=True, suffix=".tmp")  # records are listed as *.json
 
 

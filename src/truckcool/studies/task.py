@@ -90,7 +90,20 @@ def _now() -> str:
 
 
 def decimate(ts: pd.DataFrame, max_rows: int = MAX_TIMESERIES_ROWS) -> pd.DataFrame:
-    """Keep :data:`TIMESERIES_COLUMNS` and every k-th row (first and last row always kept)."""
+    """Keep :data:`TIMESERIES_COLUMNS` and every k-th row (first and last row always kept).
+
+    Parameters
+    ----------
+    ts : pandas.DataFrame
+        A run's 1 Hz time series.
+    max_rows : int
+        Upper bound of the rows kept.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The decimated series.
+    """
     cols = [c for c in TIMESERIES_COLUMNS if c in ts.columns]
     ts = ts[cols]
     stride = max(1, math.ceil(len(ts) / max_rows))
@@ -119,6 +132,18 @@ def execute(task: Task, inputs: ScenarioInputs) -> Outcome:
     ``section.key`` overrides applied by the one schema
     (:func:`truckcool.simulation.config.run_config_from_text`), and the cycle file is recreated
     from its content in a scratch directory, so the run uses exactly the fingerprinted inputs.
+
+    Parameters
+    ----------
+    task : Task
+        The scenario and its fingerprint.
+    inputs : ScenarioInputs
+        Its file contents.
+
+    Returns
+    -------
+    Outcome
+        Status, summary or error, and the decimated time series.
     """
     scenario = task.scenario
     started, t0 = _now(), time.perf_counter()
@@ -158,7 +183,20 @@ def execute(task: Task, inputs: ScenarioInputs) -> Outcome:
 
 
 def failed_outcome(task: Task, exc: BaseException) -> Outcome:
-    """Outcome for a task whose worker died or whose future was lost (e.g. KilledWorker)."""
+    """Outcome for a task whose worker died or whose future was lost (e.g. KilledWorker).
+
+    Parameters
+    ----------
+    task : Task
+        The task that did not finish.
+    exc : BaseException
+        Why.
+
+    Returns
+    -------
+    Outcome
+        A failed record naming the error.
+    """
     now = _now()
     return Outcome(scenario_id=task.scenario.scenario_id, fingerprint=task.fingerprint,
                    status="error", summary={}, timeseries=None,
