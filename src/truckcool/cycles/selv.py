@@ -90,7 +90,18 @@ def _long_climb(ds: float, sp: SelvLikeParams) -> np.ndarray:
 
 
 def generate_rows(sp: SelvLikeParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Rows (s_m, v_kmh, grade_pct, stop_s) of the route, before the break is sized."""
+    """Rows (s_m, v_kmh, grade_pct, stop_s) of the route, before the break is sized.
+
+    Parameters
+    ----------
+    sp : SelvLikeParams
+        The route's statistics and seed.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``s_m`` (m), ``v_kmh`` (km/h), ``grade_pct`` (%), ``stop_s`` (s), one entry per row.
+    """
     rng = np.random.default_rng(sp.seed)
     ds = sp.ds_m
     total = sp.distance_km * 1000.0
@@ -195,5 +206,15 @@ def selv_like_cycle(params: SelvLikeParams | None = None) -> Cycle:
     The driver's break is a stop of 0 s here, marked with :data:`FILL_TO_S` and :data:`FILL_ROW`:
     driving the cycle (:func:`truckcool.vehicle.drive`) sizes it so that the reference truck
     needs ``params.duration_s`` in all.
+
+    Parameters
+    ----------
+    params : SelvLikeParams, optional
+        Statistics and seed (default: the SeLv cycle's published figures).
+
+    Returns
+    -------
+    Cycle
+        The distance-based cycle (named ``selv-like``).
     """
     return _cached(params or SelvLikeParams())

@@ -21,7 +21,18 @@ CLIMB_THRESHOLD_PCT = 2.0
 
 
 def runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """(start, stop) index pairs (stop exclusive) of the runs of True in a boolean array."""
+    """(start, stop) index pairs (stop exclusive) of the runs of True in a boolean array.
+
+    Parameters
+    ----------
+    mask : numpy.ndarray
+        Boolean array.
+
+    Returns
+    -------
+    list of (int, int)
+        The runs, in order.
+    """
     m = np.concatenate([[False], np.asarray(mask, bool), [False]]).astype(np.int8)
     d = np.diff(m)
     return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist(),

@@ -114,7 +114,20 @@ class EKFSettings(ParamsBase):
 
 
 def ekf_settings(data: dict[str, Any] | None = None, *, source: str = "<estimator>") -> EKFSettings:
-    """Validated :class:`EKFSettings` from a (nested) dict; bad values are a one-line InputError."""
+    """Validated :class:`EKFSettings` from a (nested) dict; bad values are a one-line InputError.
+
+    Parameters
+    ----------
+    data : dict, optional
+        The ``[estimator]`` table (with its ``sensors`` sub-table).
+    source : str
+        Name of the data's origin in error messages.
+
+    Returns
+    -------
+    EKFSettings
+        The validated settings.
+    """
     data = {} if data is None else data
     if isinstance(data, dict) and isinstance(data.get("sensors"), dict):
         # validated on its own so that a typo there is matched against the sensor keys
@@ -200,6 +213,16 @@ def step_jacobian_stepper(p: np.ndarray):
 
     The parameter vector ``p`` is bound once (:class:`truckcool.buffered.BufferedFunction`);
     both results are views of buffers the next call overwrites.
+
+    Parameters
+    ----------
+    p : numpy.ndarray
+        Circuit parameter vector (:meth:`truckcool.params.ParamsBase.to_vector`).
+
+    Returns
+    -------
+    callable
+        ``stepper(x, u) -> (x_next, F)``: the state after 1 s (degC) and d x_next / d x.
     """
     call = BufferedFunction(_step_with_jacobian_sx(), {2: p})
 
@@ -362,7 +385,23 @@ ESTIMATOR_KINDS: tuple[str, ...] = ("none", "ekf")
 
 
 def check_kind(kind: str | None) -> str:
-    """The estimator kind, validated ("none" or "ekf")."""
+    """The estimator kind, validated ("none" or "ekf").
+
+    Parameters
+    ----------
+    kind : str or None
+        ``None``, ``"none"`` or ``"ekf"``.
+
+    Returns
+    -------
+    str
+        ``"none"`` or ``"ekf"``.
+
+    Raises
+    ------
+    InputError
+        Any other name.
+    """
     kind = "none" if kind is None else str(kind)
     if kind not in ESTIMATOR_KINDS:
         raise InputError(f"unknown estimator '{kind}'; choose one of {', '.join(ESTIMATOR_KINDS)}")

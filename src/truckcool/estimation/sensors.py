@@ -76,7 +76,20 @@ class SensorSettings(ParamsBase):
 
 
 def sensor_settings(data: dict[str, Any] | None = None, *, source: str = "<sensors>") -> SensorSettings:
-    """Validated :class:`SensorSettings` from a dict; bad values are a one-line InputError."""
+    """Validated :class:`SensorSettings` from a dict; bad values are a one-line InputError.
+
+    Parameters
+    ----------
+    data : dict, optional
+        The ``[estimator.sensors]`` table.
+    source : str
+        Name of the data's origin in error messages.
+
+    Returns
+    -------
+    SensorSettings
+        The validated settings.
+    """
     return validate_section(SensorSettings, {} if data is None else data, source=source,
                             section="estimator.sensors")
 

@@ -152,6 +152,18 @@ def coerce_override(key: str, value: Any) -> OverrideValue:
     ------
     InputError
         Unknown section, or a value that cannot be the field's type.
+
+    Parameters
+    ----------
+    key : str
+        ``section.key`` (or ``section.sub.key``).
+    value : object
+        The override.
+
+    Returns
+    -------
+    bool, int, float, str or tuple of float
+        ``value`` in the field's type.
     """
     section, _, name = key.partition(".")
     if section not in SECTIONS or not name:
@@ -357,6 +369,18 @@ def run_config_toml(config: RunConfig | None = None, *, header: str = "") -> str
     Loadable with :func:`load_run_config` (``truckcool params --toml > run.toml``).
     ``[controller_circuit]`` is written empty: it holds only the keys in which the controller's
     model differs from the plant's.
+
+    Parameters
+    ----------
+    config : RunConfig, optional
+        The configuration to write (default: the defaults).
+    header : str
+        Comment text put at the top.
+
+    Returns
+    -------
+    str
+        The TOML text.
     """
     config = config or RunConfig()
     lines = [f"# {h}" for h in header.splitlines()] if header else []

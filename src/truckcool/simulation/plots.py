@@ -26,6 +26,20 @@ def plot_result(result, out_dir, *, config=None) -> list[Path]:
     ``config`` (the run's :class:`~truckcool.simulation.config.RunConfig`, default the
     package defaults) sets the T_cl1 guides: the reference of NMPC and PI, the fan switch
     points of the rule-based controller, and the 60 degC limit.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    out_dir : str or pathlib.Path
+        Output folder.
+    config : RunConfig, optional
+        The run's configuration (sets the guides).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The written figures.
     """
     from truckcool.report.style import (
         DEG_C,

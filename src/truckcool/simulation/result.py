@@ -36,13 +36,37 @@ def cumulative_energy_kwh(t_s: np.ndarray, p_w: np.ndarray) -> np.ndarray:
 
     ``p_w[i]`` holds from ``t_s[i]`` to ``t_s[i + 1]``, so the value at ``t_s[i]`` is the sum of
     the intervals before it: 0 at the first instant, the run's energy at the last.
+
+    Parameters
+    ----------
+    t_s : numpy.ndarray
+        Instants, s.
+    p_w : numpy.ndarray
+        Power held from each instant to the next, W.
+
+    Returns
+    -------
+    numpy.ndarray
+        Cumulative energy at each instant, kWh.
     """
     steps = np.asarray(p_w, float)[:-1] * np.diff(np.asarray(t_s, float))
     return np.concatenate(([0.0], np.cumsum(steps))) / J_PER_KWH
 
 
 def limits_held(maxima_c: dict[str, float]) -> dict[str, bool]:
-    """Per component, whether its maximum respected its limit (T_cl1 <= 60, others <)."""
+    """Per component, whether its maximum respected its limit (T_cl1 <= 60, others <).
+
+    Parameters
+    ----------
+    maxima_c : dict
+        ``{component: maximum temperature, degC}`` for the components of
+        :data:`COMPONENT_LIMITS_C`.
+
+    Returns
+    -------
+    dict
+        ``{component: held}``.
+    """
     out = {}
     for name, limit in COMPONENT_LIMITS_C.items():
         value = maxima_c[name]
