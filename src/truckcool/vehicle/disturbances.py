@@ -155,6 +155,26 @@ def energy_balance_kwh(df: pd.DataFrame, forces: dict, op, p_mech_w: np.ndarray,
     kinetic). ``dc_residual`` (DC-link balance) and ``wheel_residual`` (wheel balance, the
     traction shortfall where a time-based cycle asks for more than the drive can give) close to
     rounding; ``soc_residual`` compares the battery energy with the SoC change.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The disturbance frame of the drive (1 Hz, :data:`COLUMNS`).
+    forces : dict
+        The road forces per second (:func:`truckcool.vehicle.longitudinal.road_forces_n`), N.
+    op : MotorOperation
+        The motors' operating points.
+    p_mech_w : numpy.ndarray
+        Mechanical power of the drive per second (the loads' ``p_mech_w``), W.
+    vp : VehicleParams
+        The vehicle.
+    soc_end : float
+        Battery SoC after the last sample.
+
+    Returns
+    -------
+    dict
+        ``{flow: energy, kWh}``, the residuals included.
     """
     k = 1.0 / 3.6e6
     n = vp.n_motors

@@ -397,6 +397,16 @@ def sized_cycle(cycle: Cycle) -> Cycle:
     :class:`VehicleParams`, :class:`DriverParams` and torque limits) needs beyond its drive to
     reach that duration. Sized once per cycle content and process; every vehicle then drives the
     same cycle. The result's ``notes`` has ``break_s`` instead of the fill keys.
+
+    Parameters
+    ----------
+    cycle : Cycle
+        A cycle, possibly with a fill-to-duration stop.
+
+    Returns
+    -------
+    Cycle
+        The cycle with that stop's duration set.
     """
     fill_to_s = cycle.notes.get(FILL_TO_S)
     if fill_to_s is None:

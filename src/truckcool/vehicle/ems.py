@@ -26,7 +26,20 @@ from truckcool.vehicle.params import VehicleParams
 
 
 def fc_power_per_unit_w(soc, vp: VehicleParams):
-    """Net power the EMS asks of one fuel-cell system (W) at battery SoC (0..1)."""
+    """Net power the EMS asks of one fuel-cell system (W) at battery SoC (0..1).
+
+    Parameters
+    ----------
+    soc : float or array_like
+        Battery state of charge, 0..1.
+    vp : VehicleParams
+        The vehicle (paper Table 2).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Net power per fuel-cell system, W.
+    """
     span = vp.soc_fc_zero - vp.soc_fc_full
     frac = np.clip((vp.soc_fc_zero - np.asarray(soc, float)) / span, 0.0, 1.0)
     return vp.p_fc_max_w * frac
@@ -43,6 +56,8 @@ def run_ems(p_dc_demand_w: np.ndarray, vp: VehicleParams, dt_s: float = 1.0,
         sample (negative while recuperating).
     vp : VehicleParams
         EMS thresholds, battery size, number of fuel cells, initial SoC.
+    dt_s : float
+        Sample length, s.
     soc0 : float, optional
         SoC at the first sample instead of ``vp.soc_initial`` (a forecast from mid-cycle).
 

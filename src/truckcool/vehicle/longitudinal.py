@@ -26,7 +26,20 @@ KMH = 3.6
 
 
 def aero_drag_n(v_m_s, vp: VehicleParams):
-    """Aerodynamic drag (N) at speed v (m/s), Eq. 8; a float or an array."""
+    """Aerodynamic drag (N) at speed v (m/s), Eq. 8; a float or an array.
+
+    Parameters
+    ----------
+    v_m_s : float or array_like
+        Vehicle speed, m/s.
+    vp : VehicleParams
+        The vehicle (paper Table 2).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Drag force, N.
+    """
     return 0.5 * vp.c_w * vp.a_front_m2 * vp.rho_air_kg_m3 * v_m_s**2
 
 
@@ -37,10 +50,19 @@ def resistance_n(v_m_s, grade_pct, vp: VehicleParams) -> tuple:
     and the driver model (:mod:`.driver`, what the drive has left to accelerate with) use it.
     Floats or arrays (speed m/s, grade %).
 
+    Parameters
+    ----------
+    v_m_s : float or array_like
+        Vehicle speed, m/s.
+    grade_pct : float or array_like
+        Road grade, %.
+    vp : VehicleParams
+        The vehicle (paper Table 2).
+
     Returns
     -------
     tuple
-        ``(f_roll_n, f_grade_n, f_aero_n)``.
+        ``(f_roll_n, f_grade_n, f_aero_n)``, N.
     """
     alpha = np.arctan(np.asarray(grade_pct, dtype=float) / 100.0)
     f_roll = vp.f_roll * vp.m_total_kg * vp.g_m_s2 * np.cos(alpha)
@@ -54,6 +76,18 @@ def road_forces_n(v_m_s, a_m_s2, grade_pct, vp: VehicleParams) -> dict[str, np.n
 
     Returns a dict with ``f_roll_n``, ``f_grade_n``, ``f_aero_n``, ``f_acc_n`` and ``f_total_n``.
     A vehicle at rest (v = 0, a = 0) is held by its brake: all components are zero.
+
+    Parameters
+    ----------
+    v_m_s, a_m_s2, grade_pct : array_like
+        Speed (m/s), acceleration (m/s^2) and grade (%) per sample.
+    vp : VehicleParams
+        The vehicle (paper Table 2).
+
+    Returns
+    -------
+    dict
+        The force components, N.
     """
     v = np.asarray(v_m_s, dtype=float)
     a = np.asarray(a_m_s2, dtype=float)
@@ -94,14 +128,42 @@ class GearState:
 
 
 def gear_sequence(v_kmh: np.ndarray, vp: VehicleParams, gear0: int = 1) -> np.ndarray:
-    """Gear (1..3) engaged at every sample of a speed series (km/h), starting in ``gear0``."""
+    """Gear (1..3) engaged at every sample of a speed series (km/h), starting in ``gear0``.
+
+    Parameters
+    ----------
+    v_kmh : numpy.ndarray
+        Vehicle speed per sample, km/h.
+    vp : VehicleParams
+        The vehicle (paper Table 2).
+    gear0 : int
+        Gear at the first sample.
+
+    Returns
+    -------
+    numpy.ndarray
+        Gear per sample.
+    """
     state = GearState(vp, gear0)
     return np.fromiter((state.update(v) for v in np.asarray(v_kmh, float).tolist()),
                        dtype=np.int8, count=len(v_kmh))
 
 
 def wheel_speed_rpm(v_m_s, vp: VehicleParams):
-    """Wheel speed, rpm (Eq. 11)."""
+    """Wheel speed, rpm (Eq. 11).
+
+    Parameters
+    ----------
+    v_m_s : float or array_like
+        Vehicle speed, m/s.
+    vp : VehicleParams
+        The vehicle (paper Table 2).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Wheel speed, rpm.
+    """
     return 60.0 * np.asarray(v_m_s, float) / (2.0 * np.pi * vp.r_dyn_m)
 
 
@@ -112,8 +174,15 @@ def motor_speed_rpm(v_m_s, vp: VehicleParams, gear: np.ndarray | None = None) ->
     ----------
     v_m_s : array_like
         Vehicle speed per second, m/s.
+    vp : VehicleParams
+        The vehicle (wheel radius, gear and axle ratios).
     gear : array, optional
         Gears (1..3); by default :func:`gear_sequence` of the speeds (the shift state machine).
+
+    Returns
+    -------
+    numpy.ndarray
+        Motor speed, rpm.
     """
     v = np.asarray(v_m_s, float)
     gear = gear_sequence(v * KMH, vp) if gear is None else np.asarray(gear)
@@ -141,11 +210,18 @@ def motor_operation(v_m_s, f_total_n, vp: VehicleParams, m_max_nm_of, m_min_nm_o
     ----------
     v_m_s, f_total_n : array_like
         Vehicle speed (m/s) and total driving resistance (N) per second.
+    vp : VehicleParams
+        The vehicle (wheel radius, gear and axle ratios, drivetrain efficiency).
     m_max_nm_of, m_min_nm_of : callable
         Drive limit (>= 0) and recuperation limit (<= 0) of one motor, Nm, as functions of
         motor speed in rpm.
     gear : array, optional
         Gears to use; by default from :func:`gear_sequence`.
+
+    Returns
+    -------
+    MotorOperation
+        Per second: gear, speed and torque of one motor, and the wheel-side split.
     """
     v = np.asarray(v_m_s, float)
     f = np.asarray(f_total_n, float)
@@ -168,7 +244,24 @@ def motor_operation(v_m_s, f_total_n, vp: VehicleParams, m_max_nm_of, m_min_nm_o
 
 
 def max_tractive_force_n(v_m_s: float, gear: int, vp: VehicleParams, m_max_nm_of) -> float:
-    """Largest wheel force (N) at speed v in a gear: the drive torque and power limits."""
+    """Largest wheel force (N) at speed v in a gear: the drive torque and power limits.
+
+    Parameters
+    ----------
+    v_m_s : float
+        Vehicle speed, m/s.
+    gear : int
+        Gear engaged (1..3).
+    vp : VehicleParams
+        The vehicle (paper Table 2).
+    m_max_nm_of : callable
+        Drive limit of one motor, Nm, as a function of motor speed in rpm.
+
+    Returns
+    -------
+    float
+        Wheel force, N.
+    """
     i_tot = vp.gear_ratios()[gear - 1]
     n_m = 60.0 * v_m_s / (2.0 * np.pi * vp.r_dyn_m) * i_tot
     f_torque = vp.n_motors * float(m_max_nm_of(n_m)) * i_tot * vp.eta_drivetrain / vp.r_dyn_m

@@ -74,7 +74,23 @@ class LossMap:
 
 
 def read_loss_map(path: str | Path) -> LossMap:
-    """Read and validate a loss map file (see module docstring)."""
+    """Read and validate a loss map file (see module docstring).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file.
+
+    Returns
+    -------
+    LossMap
+        The validated data.
+
+    Raises
+    ------
+    InputError
+        Naming the file, the line and the problem.
+    """
     t = read_table(path)
     n = pick_column(t, ("n_m_rpm",), "n_m_rpm")
     m = pick_column(t, ("m_m_nm",), "m_m_nm")
@@ -128,7 +144,23 @@ class TorqueLimits:
 
 
 def read_torque_limits(path: str | Path) -> TorqueLimits:
-    """Read and validate a torque-limit file (``n_m_rpm,m_max_nm,m_min_nm``)."""
+    """Read and validate a torque-limit file (``n_m_rpm,m_max_nm,m_min_nm``).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file.
+
+    Returns
+    -------
+    TorqueLimits
+        The validated data.
+
+    Raises
+    ------
+    InputError
+        Naming the file, the line and the problem.
+    """
     t = read_table(path)
     n = pick_column(t, ("n_m_rpm",), "n_m_rpm")
     hi = pick_column(t, ("m_max_nm",), "m_max_nm")
@@ -153,7 +185,23 @@ class FcAuxHeat:
 
 
 def read_fc_aux_heat(path: str | Path) -> FcAuxHeat:
-    """Read and validate a fuel-cell auxiliary heat curve (``p_fc_net_w,q_aux_heat_w``)."""
+    """Read and validate a fuel-cell auxiliary heat curve (``p_fc_net_w,q_aux_heat_w``).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file.
+
+    Returns
+    -------
+    FcAuxHeat
+        The validated data.
+
+    Raises
+    ------
+    InputError
+        Naming the file, the line and the problem.
+    """
     t = read_table(path)
     p = pick_column(t, ("p_fc_net_w",), "p_fc_net_w")
     q = pick_column(t, ("q_aux_heat_w",), "q_aux_heat_w")
@@ -185,20 +233,64 @@ def _cached(kind: str, path: Path):
 
 
 def load_motor_loss_map(path: str | Path | None = None) -> LossMap:
-    """The motor loss map (per motor): a user's file, or the shipped surrogate."""
+    """The motor loss map (per motor): a user's file, or the shipped surrogate.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        A motor loss map file of the documented format (default: the shipped surrogate).
+
+    Returns
+    -------
+    LossMap
+        The validated data.
+    """
     return _cached("loss", Path(path or DATA_DIR / MOTOR_LOSS_FILE))
 
 
 def load_inverter_loss_map(path: str | Path | None = None) -> LossMap:
-    """The SiC inverter loss map (per inverter): a user's file, or the shipped surrogate."""
+    """The SiC inverter loss map (per inverter): a user's file, or the shipped surrogate.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        A inverter loss map file of the documented format (default: the shipped surrogate).
+
+    Returns
+    -------
+    LossMap
+        The validated data.
+    """
     return _cached("loss", Path(path or DATA_DIR / INVERTER_LOSS_FILE))
 
 
 def load_torque_limits(path: str | Path | None = None) -> TorqueLimits:
-    """The motor torque limits (per motor): a user's file, or the shipped surrogate."""
+    """The motor torque limits (per motor): a user's file, or the shipped surrogate.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        A torque-limit file of the documented format (default: the shipped surrogate).
+
+    Returns
+    -------
+    TorqueLimits
+        The validated data.
+    """
     return _cached("limits", Path(path or DATA_DIR / TORQUE_LIMITS_FILE))
 
 
 def load_fc_aux_heat(path: str | Path | None = None) -> FcAuxHeat:
-    """The fuel-cell auxiliary heat curve (per unit): a user's file, or the shipped surrogate."""
+    """The fuel-cell auxiliary heat curve (per unit): a user's file, or the shipped surrogate.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        A fuel-cell auxiliary heat file of the documented format (default: the shipped surrogate).
+
+    Returns
+    -------
+    FcAuxHeat
+        The validated data.
+    """
     return _cached("fc", Path(path or DATA_DIR / FC_AUX_HEAT_FILE))
