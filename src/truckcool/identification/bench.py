@@ -158,7 +158,20 @@ def _ramp(target: np.ndarray, max_rate: float) -> np.ndarray:
 
 
 def disturbance_profile(settings: BenchSettings, rng: np.random.Generator) -> dict[str, np.ndarray]:
-    """Per-second roller speed, motor loss, aux heat, motor speed, oil flow and ambient."""
+    """Per-second roller speed, motor loss, aux heat, motor speed, oil flow and ambient.
+
+    Parameters
+    ----------
+    settings : BenchSettings
+        The campaign (length, ambient schedule, load scaling).
+    rng : numpy.random.Generator
+        Seeded generator of the load fluctuations.
+
+    Returns
+    -------
+    dict
+        ``{column: per-second array}`` with units in the names.
+    """
     n = settings.duration_s
     scale = settings.duration_h / 6.0
     edges = np.cumsum([0.0] + [p[0] * 60 * scale for p in PHASES_6H])
@@ -180,7 +193,20 @@ def disturbance_profile(settings: BenchSettings, rng: np.random.Generator) -> di
 
 
 def thermostat(t_cl1_c: float, fan_on: bool) -> tuple[float, float, bool]:
-    """The bench's own fan/pump rule: (n_fan_rpm, n_pump_rpm, fan_on) from the measured T_cl1."""
+    """The bench's own fan/pump rule: (n_fan_rpm, n_pump_rpm, fan_on) from the measured T_cl1.
+
+    Parameters
+    ----------
+    t_cl1_c : float
+        Measured coolant temperature T_cl1, degC.
+    fan_on : bool
+        Whether the fan ran in the previous second (hysteresis).
+
+    Returns
+    -------
+    tuple
+        (n_fan_rpm, n_pump_rpm, fan_on).
+    """
     n_pump = float(np.interp(t_cl1_c, [50.0, 70.0], [1400.0, 5600.0]))
     fan_on = t_cl1_c > 35.0 if fan_on else t_cl1_c > 42.0
     n_fan = float(np.interp(t_cl1_c, [35.0, 75.0], [600.0, 2570.0])) if fan_on else 0.0

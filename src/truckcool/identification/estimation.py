@@ -113,7 +113,18 @@ def _at_start(t_s: np.ndarray, y: np.ndarray) -> float:
 
 
 def initial_state(campaign: Campaign) -> np.ndarray:
-    """Initial state [T_M, T_oil, T_aux, T_cl1, T_cl2] at the first sample (module doc)."""
+    """Initial state [T_M, T_oil, T_aux, T_cl1, T_cl2] at the first sample (module doc).
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The campaign (readings in canonical units).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (5,), degC.
+    """
     t = campaign.t_s
     t_cl1 = _at_start(t, campaign.t_cl1_c)
     t_aux = t_cl1 if campaign.t_aux_c is None else _at_start(t, campaign.t_aux_c)
@@ -250,6 +261,22 @@ def interval95(value: float, std: float, positive: bool,
     the delta method on ``ln value``: never below zero, as a mass or a resistance cannot be);
     else ``value +- 1.96 std`` clipped to the bounds (an exponent or a heat-transfer
     coefficient is not negative either).
+
+    Parameters
+    ----------
+    value : float
+        The estimate.
+    std : float
+        Its standard deviation, same unit.
+    positive : bool
+        Whether the parameter is strictly positive (log-scale interval).
+    bounds : tuple of float
+        Physical bounds of the parameter.
+
+    Returns
+    -------
+    tuple of float
+        (lower, upper).
     """
     if positive and value > 0:
         with np.errstate(over="ignore"):
@@ -264,6 +291,16 @@ def offset_map(campaign: Campaign) -> np.ndarray:
 
     T_cl1, T_M, T_oil start at their (offset-corrected) readings; T_aux and T_cl2 follow the
     T_cl1 reading when they have no sensor of their own.
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The campaign (readings in canonical units).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (5, 3).
     """
     d = np.zeros((5, 3))
     d[3, 0] = d[0, 1] = d[1, 2] = 1.0

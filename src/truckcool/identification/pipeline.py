@@ -65,7 +65,20 @@ class IdentificationReport:
 
 
 def split_index(campaign: Campaign, split_min: float) -> int:
-    """First sample of the validation window (t - t0 > split_min)."""
+    """First sample of the validation window (t - t0 > split_min).
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The campaign (readings in canonical units).
+    split_min : float
+        End of the identification window, min.
+
+    Returns
+    -------
+    int
+        Sample index.
+    """
     idx = int(np.searchsorted(campaign.t_s - campaign.t_s[0], split_min * 60.0, side="right"))
     if idx < 10 or idx > campaign.n_samples - 10:
         raise InputError(f"split at {split_min:g} min leaves fewer than 10 samples in a window "
@@ -83,6 +96,28 @@ def identify_and_validate(campaign: Campaign, *, split_min: float = SPLIT_MIN,
     """Fit the Table 4 parameters on ``t <= split_min`` and validate on the rest.
 
     ``truth`` (known for synthetic data only) is recorded beside each estimate.
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The campaign (readings in canonical units).
+    split_min : float
+        End of the identification window, min after the first sample.
+    start : dict, optional
+        Start values by parameter name (default: Table 4).
+    settings : FitSettings, optional
+        Fit options (tolerances, evaluations, sensor offsets).
+    progress : callable, optional
+        ``progress(evaluations, cost)`` after each evaluation.
+    source_note : str
+        Where the data came from, for the provenance.
+    truth : CircuitParams, optional
+        The true parameters (synthetic data).
+
+    Returns
+    -------
+    IdentificationReport
+        Fit, validation and provenance.
     """
     settings = settings or FitSettings()
     k = split_index(campaign, split_min)
@@ -124,6 +159,28 @@ def identify_synthetic(out_dir: str | Path, *, seed: int = 0, hours: float = 6.0
 
     What ``truckcool identify --synthetic`` does (the fit sees exactly what a user would read
     from the file); the truth is Appendix A (``CircuitParams()``).
+
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        Output folder.
+    seed : int
+        Seed of the bench's loads and sensor noise.
+    hours : float
+        Length of the campaign, h (its phases scale).
+    noise_free : bool
+        Perfect sensors.
+    split_min : float, optional
+        End of the identification window, min (default: scaled from 280 of 360).
+    settings : FitSettings, optional
+        Fit options.
+    progress : callable, optional
+        ``progress(evaluations, cost)``.
+
+    Returns
+    -------
+    IdentificationReport
+        Fit, validation and provenance.
     """
     from truckcool.identification.bench import BenchSettings, SensorNoise, run_bench
     from truckcool.identification.dataformat import read_campaign, write_campaign
@@ -144,7 +201,18 @@ def identify_synthetic(out_dir: str | Path, *, seed: int = 0, hours: float = 6.0
 
 def validation_frame(result: ValidationResult) -> pd.DataFrame:
     """The validation run as a table: ``t_s``, ``window`` and per signal (``t_cl1``, ``t_m``,
-    ``t_oil``) ``<signal>_measured_c`` and ``<signal>_simulated_c``."""
+    ``t_oil``) ``<signal>_measured_c`` and ``<signal>_simulated_c``.
+
+    Parameters
+    ----------
+    result : ValidationResult
+        The validation run.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per sample.
+    """
     data: dict = {"t_s": result.t_s,
                   "window": np.where(np.arange(len(result.t_s)) < result.split_index,
                                      WINDOWS[0], WINDOWS[1])}
@@ -155,7 +223,20 @@ def validation_frame(result: ValidationResult) -> pd.DataFrame:
 
 
 def write_outputs(report: IdentificationReport, out_dir: str | Path) -> dict[str, Path]:
-    """Write the five result files into ``out_dir`` (each atomically)."""
+    """Write the five result files into ``out_dir`` (each atomically).
+
+    Parameters
+    ----------
+    report : IdentificationReport
+        The fit and validation.
+    out_dir : str or pathlib.Path
+        Output folder (created).
+
+    Returns
+    -------
+    dict
+        ``{file kind: path}``.
+    """
     out = Path(out_dir)
     files = {"parameters": out / "parameters.json", "metrics": out / "metrics.json",
              "plot": out / "validation.png", "params_toml": out / "params.toml",

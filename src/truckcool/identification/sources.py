@@ -23,7 +23,22 @@ from truckcool.errors import InputError
 
 def derive_heat_loads(values: dict[str, np.ndarray], path, components=None
                       ) -> tuple[np.ndarray, np.ndarray]:
-    """``(q_loss_m_w, q_loss_aux_w)`` from the columns read (canonical units, by quantity)."""
+    """``(q_loss_m_w, q_loss_aux_w)`` from the columns read (canonical units, by quantity).
+
+    Parameters
+    ----------
+    values : dict
+        The columns read, by canonical quantity, canonical units.
+    path : str or pathlib.Path
+        The campaign file (for error messages).
+    components : ComponentData, optional
+        Loss maps for operating-point columns (default: the shipped surrogates).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (loss per motor, auxiliary losses), W.
+    """
     has_op = "n_m" in values and "m_m" in values
     needs_maps = ("q_loss_m" not in values or ("q_loss_aux" not in values and (
         "q_loss_inv" not in values or "q_loss_fc_aux" not in values)))

@@ -71,6 +71,11 @@ def fit_uncertainty(jac: np.ndarray, residuals: np.ndarray, cost: float, ref: np
         Names of the unknowns (for the verdicts' reasons).
     n_signals : int
         Signals per sample (the columns whose autocorrelation time is averaged).
+
+    Returns
+    -------
+    FitUncertainty
+        Effective noise level, standard deviations, correlation and identifiability verdicts.
     """
     m, n = jac.shape
     sigma = float(np.sqrt(2 * cost / max(m - n, 1)))
@@ -87,6 +92,16 @@ def autocorrelation_time(residuals: np.ndarray) -> float:
 
     tau = 1 + 2 sum_k rho_k, summed until rho first falls below zero; white residuals give 1.
     m correlated residuals carry about m / tau independent ones, so variances scale by tau.
+
+    Parameters
+    ----------
+    residuals : numpy.ndarray
+        Shape (m, k): k residual series of m samples.
+
+    Returns
+    -------
+    float
+        tau, samples (>= 1).
     """
     taus = []
     for r in np.atleast_2d(residuals.T):
@@ -109,6 +124,18 @@ def unit_covariance(jac: np.ndarray, theta: np.ndarray) -> np.ndarray:
 
     ``theta``: the magnitudes of the unknowns (their values, or a scale for those near 0).
     Zero singular values (a parameter without any influence) give infinite variances.
+
+    Parameters
+    ----------
+    jac : numpy.ndarray
+        Residual Jacobian (m x n).
+    theta : numpy.ndarray
+        Magnitudes of the unknowns (n).
+
+    Returns
+    -------
+    numpy.ndarray
+        Covariance (n x n) for unit residual variance.
     """
     rel = np.where(np.abs(theta) > 0, np.abs(theta), 1.0)
     if not np.all(np.isfinite(jac)):
@@ -124,7 +151,18 @@ def unit_covariance(jac: np.ndarray, theta: np.ndarray) -> np.ndarray:
 
 
 def correlation(cov: np.ndarray) -> np.ndarray:
-    """Correlation matrix of a covariance (NaN where a variance is not finite)."""
+    """Correlation matrix of a covariance (NaN where a variance is not finite).
+
+    Parameters
+    ----------
+    cov : numpy.ndarray
+        Covariance matrix (n x n).
+
+    Returns
+    -------
+    numpy.ndarray
+        Correlation matrix (n x n).
+    """
     d = np.sqrt(np.diag(cov))
     with np.errstate(invalid="ignore", divide="ignore"):
         return cov / np.outer(d, d)
@@ -138,6 +176,22 @@ def identifiability(cov_unit: np.ndarray, theta: np.ndarray, names: tuple[str, .
     1.96 sigma sqrt((J^T J)^-1_ii) is below ``REL_CI_LIMIT`` of the value. Otherwise the cost
     is too flat in that parameter, usually because another one compensates for it: the
     reason names the most correlated partner when ``|r| > CORRELATION_LIMIT``.
+
+    Parameters
+    ----------
+    cov_unit : numpy.ndarray
+        Covariance for unit noise (:func:`unit_covariance`).
+    theta : numpy.ndarray
+        The estimates.
+    names : tuple of str
+        Parameter names.
+    sigma_c : float
+        Residual noise level, K.
+
+    Returns
+    -------
+    list of (bool, str)
+        Per parameter.
     """
     corr = correlation(cov_unit)
     out = []

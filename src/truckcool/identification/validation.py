@@ -29,6 +29,16 @@ def signal_metrics(measured: np.ndarray, simulated: np.ndarray) -> dict[str, flo
     >>> m = signal_metrics(np.array([0.0, 1.0, 2.0]), np.array([0.0, 1.0, 2.0]))
     >>> m["rmse_c"], m["r2"]
     (0.0, 1.0)
+
+    Parameters
+    ----------
+    measured, simulated : numpy.ndarray
+        The signal, degC, same length.
+
+    Returns
+    -------
+    dict
+        ``rmse_c`` (K), ``nrmse_pct`` (%), ``r2``.
     """
     measured = np.asarray(measured, float)
     err = np.asarray(simulated, float) - measured
@@ -58,6 +68,24 @@ def validate(campaign: Campaign, params: CircuitParams, split_index: int, *, x0=
     ``split_index`` is the first sample of the validation window; ``x0`` the initial state
     (default :func:`.estimation.initial_state`); ``offsets_c`` estimated sensor offsets
     [T_cl1, T_M, T_oil] (K) added to the simulation to predict the readings (default none).
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The campaign (readings in canonical units).
+    params : CircuitParams
+        The model's parameters.
+    split_index : int
+        First sample of the validation window.
+    x0 : array_like, optional
+        Initial state, degC.
+    offsets_c : array_like, optional
+        Sensor offsets [T_cl1, T_M, T_oil], K.
+
+    Returns
+    -------
+    ValidationResult
+        Simulated signals and metrics per window.
     """
     if not 1 < split_index < campaign.n_samples - 1:
         raise ValueError("both windows need at least two samples")
@@ -79,6 +107,15 @@ def plot_validation(result: ValidationResult, path: str | Path, *, title: str = 
     """Measured vs simulated T_M, T_oil, T_cl1 with both windows marked (paper Fig. 9).
 
     Written atomically (temporary file, then rename); a pyplot-free Figure (no backend chosen).
+
+    Parameters
+    ----------
+    result : ValidationResult
+        The validation run.
+    path : str or pathlib.Path
+        PNG file to write.
+    title : str
+        Figure title.
     """
     from matplotlib.figure import Figure
 
