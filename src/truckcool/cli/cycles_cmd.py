@@ -116,6 +116,12 @@ def disturbances_cmd(cycle: str, ambient_c: float, output: Path, cycles_dir, for
 
 
 def register(cli: click.Group) -> None:
-    """Add the commands of this module to the top-level group."""
+    """Add the commands of this module to the top-level group.
+
+    Parameters
+    ----------
+    cli : click.Group
+        The ``truckcool`` group.
+    """
     cli.add_command(cycles_group)
     cli.add_command(disturbances_cmd)

@@ -44,7 +44,18 @@ def _register() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit status."""
+    """Entry point of the console script; returns the exit status.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments after ``truckcool`` (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 on success, 2 for bad input or usage, 130 when aborted, else the command's status.
+    """
     _register()
     from truckcool.provenance import set_command_line
 

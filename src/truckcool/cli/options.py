@@ -14,6 +14,16 @@ def cycles_dir_option(f):
 
     The value arrives as ``cycles_dir`` (a :class:`~pathlib.Path` or ``None``); a missing folder
     is reported by :func:`truckcool.cycles.load_cycle` as a one-line error.
+
+    Parameters
+    ----------
+    f : callable
+        The click command function.
+
+    Returns
+    -------
+    callable
+        ``f`` with the option added.
     """
     return click.option(
         "--cycles-dir", "cycles_dir", type=click.Path(path_type=Path, file_okay=False),
@@ -27,6 +37,16 @@ def force_option(f):
     The value arrives as ``force`` (bool) and is passed on as ``allow_implausible`` (see
     :func:`truckcool.cycles.readers.check_plausible`); hard limits (speeds above 150 km/h,
     grades beyond +-30 %, ambient outside -40..60 degC) hold regardless.
+
+    Parameters
+    ----------
+    f : callable
+        The click command function.
+
+    Returns
+    -------
+    callable
+        ``f`` with the option added.
     """
     return click.option(
         "--force", "force", is_flag=True,

@@ -35,14 +35,36 @@ SIMULATE_FILES = ("timeseries.parquet", "estimates.parquet", "summary.json", "ru
 
 
 def overwrite_option(f):
-    """``--overwrite``: replace the results of a folder made with other inputs."""
+    """``--overwrite``: replace the results of a folder made with other inputs.
+
+    Parameters
+    ----------
+    f : callable
+        The click command function.
+
+    Returns
+    -------
+    callable
+        ``f`` with the option added.
+    """
     return click.option("--overwrite", is_flag=True,
                         help="Replace the results in --out even if they were made with another "
                              "configuration (see its run.json).")(f)
 
 
 def no_html_option(f):
-    """``--no-html``: skip ``report.html``."""
+    """``--no-html``: skip ``report.html``.
+
+    Parameters
+    ----------
+    f : callable
+        The click command function.
+
+    Returns
+    -------
+    callable
+        ``f`` with the option added.
+    """
     return click.option("--no-html", is_flag=True,
                         help="Do not write the HTML report (report.html).")(f)
 
@@ -55,7 +77,34 @@ def _options() -> dict[str, Any]:
 def simulate_identity(cycle: str, ambient_c: float, controller: str, config, *,
                       cycles_dir=None, duration_s: float | None = None, estimator: str = "none",
                       sensor_noise_k: float | None = None, seed: int = 0) -> dict[str, Any]:
-    """Everything a ``simulate`` result depends on (the effective config and the options)."""
+    """Everything a ``simulate`` result depends on (the effective config and the options).
+
+    Parameters
+    ----------
+    cycle : str
+        The cycle (name or path).
+    ambient_c : float
+        Ambient temperature, degC.
+    controller : str
+        Controller kind.
+    config : RunConfig
+        The effective run configuration.
+    cycles_dir : str or pathlib.Path, optional
+        Folder of the VECTO files.
+    duration_s : float, optional
+        Simulated length, s.
+    estimator : str
+        ``none`` or ``ekf``.
+    sensor_noise_k : float, optional
+        Sensor noise, K.
+    seed : int
+        Seed of the run's random generator.
+
+    Returns
+    -------
+    dict
+        The identity (JSON-ready).
+    """
     return {"cycle": cycle, "cycle_sha256": cycle_digest(cycle, cycles_dir),
             "ambient_c": float(ambient_c), "controller": controller, "duration_s": duration_s,
             "estimator": estimator, "sensor_noise_k": sensor_noise_k, "seed": seed,
@@ -70,6 +119,30 @@ def prepare_simulate(cycle: str, name: str, ambient_c: float, controller: str, c
     (8 hex digits of the identity hash) appended whenever the run differs from the package's
     default run of that cycle, ambient and controller (a ``--config``, ``--duration``,
     ``--seed``, ``--forecast``...): the plain name always holds the default run.
+
+    Parameters
+    ----------
+    cycle : str
+        The cycle as given (name or path).
+    name : str
+        The cycle's name, for the folder.
+    ambient_c : float
+        Ambient temperature, degC.
+    controller : str
+        Controller kind.
+    config : RunConfig
+        The effective run configuration.
+    out : pathlib.Path or None
+        The folder given with ``--out`` (None: the default name).
+    overwrite : bool
+        Replace results made with another identity.
+    **options
+        The other options that define the run (:func:`simulate_identity`).
+
+    Returns
+    -------
+    tuple
+        (output folder, ``run.json`` record).
     """
     from truckcool.simulation.config import RunConfig
 
@@ -88,7 +161,17 @@ def prepare_simulate(cycle: str, name: str, ambient_c: float, controller: str, c
 
 
 def finish_simulate(out: Path, record: dict[str, Any], written: list[str]) -> None:
-    """Write ``run.json``; remove files of an earlier run in ``out`` this run did not write."""
+    """Write ``run.json``; remove files of an earlier run in ``out`` this run did not write.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The output folder.
+    record : dict
+        The run's ``run.json`` record.
+    written : list of str
+        Names of the files this run wrote.
+    """
     write_run_json(out, record)
     for fname in SIMULATE_FILES:
         if fname not in written and fname != "run.json":
@@ -101,6 +184,20 @@ def prepare_study(kind: str, scenarios, opts: dict[str, Any]) -> dict[str, Any]:
     The identity is the study's run configuration and its cycle files: scenarios added later
     (another ambient, cycle or duration) have their own slots and extend the study, but a
     changed configuration would silently recompute and replace stored scenarios.
+
+    Parameters
+    ----------
+    kind : str
+        The study command (``compare``, ``horizons``, ``weights``, ...).
+    scenarios : sequence of Scenario
+        The study's scenarios.
+    opts : dict
+        The command's options (``out``, ``config``, ``cycles_dir``, ``overwrite``, ...).
+
+    Returns
+    -------
+    dict
+        The ``run.json`` record.
     """
     from truckcool.simulation import load_run_config
 
@@ -120,6 +217,18 @@ def study_provenance(out: Path, record: dict[str, Any]) -> Iterator[None]:
     a SIGKILL, so the rerun resumes. The runner validates its options before it writes the
     manifest (``study.json``): an error before that (``--jobs 0``, an unreachable scheduler)
     restores the folder as it was, so a refused option leaves nothing behind.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The study folder.
+    record : dict
+        The ``run.json`` record (:func:`prepare_study`).
+
+    Yields
+    ------
+    None
+        While the study runs.
     """
     out = Path(out)
     path, manifest = out / RUN_JSON, out / "study.json"
@@ -148,7 +257,32 @@ def identify_identity(*, data: Path | None, synthetic: bool, seed: int, hours: f
                       noise_free: bool, mapping: dict[str, str], split_min: float | None,
                       fit_settings) -> dict[str, Any]:
     """Everything an ``identify`` result depends on: the data (or the virtual bench), the
-    column mapping, the split and the fit settings."""
+    column mapping, the split and the fit settings.
+
+    Parameters
+    ----------
+    data : pathlib.Path or None
+        The campaign file (None with ``synthetic``).
+    synthetic : bool
+        The virtual bench instead of a file.
+    seed : int
+        Seed of the virtual bench.
+    hours : float
+        Length of the virtual campaign, h.
+    noise_free : bool
+        Virtual bench with perfect sensors.
+    mapping : dict
+        Column mapping ``{source: canonical}``.
+    split_min : float or None
+        End of the identification window, min.
+    fit_settings : FitSettings
+        The fit's options.
+
+    Returns
+    -------
+    dict
+        The identity (JSON-ready).
+    """
     return {"data_sha256": file_sha256(data) if data and Path(data).is_file() else None,
             "synthetic": ({"seed": seed, "hours": hours, "noise_free": noise_free}
                           if synthetic else None),
@@ -156,14 +290,42 @@ def identify_identity(*, data: Path | None, synthetic: bool, seed: int, hours: f
 
 
 def prepare_identify(out: Path, identity: dict[str, Any], overwrite: bool) -> dict[str, Any]:
-    """The ``run.json`` record of an ``identify`` run; refuse a clash in ``out``."""
+    """The ``run.json`` record of an ``identify`` run; refuse a clash in ``out``.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The output folder.
+    identity : dict
+        :func:`identify_identity`.
+    overwrite : bool
+        Replace results made with another identity.
+
+    Returns
+    -------
+    dict
+        The ``run.json`` record.
+    """
     record = run_record("identify", identity, _options())
     check_output_dir(out, record, marker="parameters.json", overwrite=overwrite)
     return record
 
 
 def write_html(out: Path, enabled: bool) -> Path | None:
-    """Write ``out/report.html`` (:func:`truckcool.report.html.build_html_report`) if enabled."""
+    """Write ``out/report.html`` (:func:`truckcool.report.html.build_html_report`) if enabled.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The output folder.
+    enabled : bool
+        False for ``--no-html``.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The report, or None when disabled.
+    """
     if not enabled:
         return None
     from truckcool.report.html import build_html_report

@@ -256,6 +256,12 @@ def report(out, no_figures, no_html):
 
 
 def register(cli: click.Group) -> None:
-    """Add ``compare`` and ``study`` to the ``truckcool`` group."""
+    """Add ``compare`` and ``study`` to the ``truckcool`` group.
+
+    Parameters
+    ----------
+    cli : click.Group
+        The ``truckcool`` group.
+    """
     cli.add_command(compare)
     cli.add_command(study)
