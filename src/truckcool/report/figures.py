@@ -55,6 +55,28 @@ def tcl1_over_distance(records: Sequence[dict[str, Any]], cycle: str,
     ``t_s``, ``s_m``, ``t_cl1_c``, and ``v_kmh`` when stored); ``config`` (a
     :class:`~truckcool.simulation.config.RunConfig`) sets the guide lines. Returns the written
     path, or ``None`` when no scenario of the cycle has a time series.
+
+    Parameters
+    ----------
+    records : sequence of dict
+        The study's scenario records.
+    cycle : str
+        The cycle drawn.
+    ambients_c : sequence of float
+        Ambient temperatures (columns), degC.
+    controllers : sequence of str
+        Controllers drawn.
+    load : callable
+        ``load(record)``: the record's stored time series, or None.
+    path : pathlib.Path
+        PNG file to write.
+    config : RunConfig, optional
+        Sets the guide lines.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The written file.
     """
     series = {}
     for amb in ambients_c:
@@ -112,7 +134,20 @@ def tcl1_over_distance(records: Sequence[dict[str, Any]], cycle: str,
 
 
 def energy_vs_compute(df: pd.DataFrame, path: Path) -> Path | None:
-    """Fig. 11: E_CS over wall time per Table 6 configuration, ours beside the paper's."""
+    """Fig. 11: E_CS over wall time per Table 6 configuration, ours beside the paper's.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The horizon study's results frame.
+    path : pathlib.Path
+        PNG file to write.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The written file, None when there is nothing to draw.
+    """
     ok = df[df["status"] == "ok"]
     if ok.empty:
         return None

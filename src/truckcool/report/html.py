@@ -83,6 +83,18 @@ def markdown_html(md: str, name: str) -> str:
     """The Markdown of :mod:`truckcool.report.tables` as HTML (headings, notes, pipe tables).
 
     Tables are named ``<name>-1``, ``<name>-2``, ... in order (``data-table``).
+
+    Parameters
+    ----------
+    md : str
+        The Markdown.
+    name : str
+        Prefix of the tables' names.
+
+    Returns
+    -------
+    str
+        HTML.
     """
     out, lines, n_tables, i = [], md.splitlines(), 0, 0
     while i < len(lines):
@@ -163,6 +175,20 @@ def timeseries_figure(lines: Sequence[tuple[LineStyle, pd.DataFrame]], guides, t
 
     ``lines`` are (style, time series) pairs; the disturbances (vehicle speed, heat load) are
     the same for every run of one cycle and ambient and are drawn once, from the first.
+
+    Parameters
+    ----------
+    lines : sequence of (LineStyle, pandas.DataFrame)
+        The runs and their styles.
+    guides : sequence of Guide
+        T_cl1 guide lines.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+        The stacked panels.
     """
     from plotly.subplots import make_subplots
 
@@ -215,7 +241,20 @@ def timeseries_figure(lines: Sequence[tuple[LineStyle, pd.DataFrame]], guides, t
 
 def energy_figure(rows: Sequence[dict[str, Any]], title: str):
     """Bars of E_fan and E_pump (stacked to E_CS) per run; ``rows`` carry ``group`` (the
-    cycle and ambient), ``name`` (the legend name), ``energy_fan_kwh``, ``energy_pump_kwh``."""
+    cycle and ambient), ``name`` (the legend name), ``energy_fan_kwh``, ``energy_pump_kwh``.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        One per run, with the keys above.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+        The bar chart.
+    """
     import plotly.graph_objects as go
 
     x = [[r["group"] for r in rows], [r["name"] for r in rows]]
@@ -355,7 +394,18 @@ _SIGNAL_NAMES = {"t_cl1": "T_cl1 (coolant)", "t_m": "T_M (motor winding)", "t_oi
 
 
 def validation_figure(val: pd.DataFrame):
-    """Measured vs simulated T_cl1, T_M, T_oil over time, the validation window shaded."""
+    """Measured vs simulated T_cl1, T_M, T_oil over time, the validation window shaded.
+
+    Parameters
+    ----------
+    val : pandas.DataFrame
+        The validation table (:func:`truckcool.identification.pipeline.validation_frame`).
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+        One panel per signal.
+    """
     from plotly.subplots import make_subplots
 
     t_rel = _f64(val["t_s"] - val["t_s"].iloc[0])
@@ -442,6 +492,16 @@ def report_kind(out_dir: str | Path) -> str:
     ------
     InputError
         The folder holds none of ``summary.json``, ``study.json``, ``parameters.json``.
+
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        An output folder.
+
+    Returns
+    -------
+    str
+        The kind.
     """
     out = Path(out_dir)
     if (out / "study.json").exists():
@@ -457,6 +517,11 @@ def report_kind(out_dir: str | Path) -> str:
 
 def build_html_report(out_dir: str | Path) -> Path:
     """Write ``DIR/report.html`` for the output folder ``DIR`` (see the module docstring).
+
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        A ``simulate``, study or ``identify`` output folder.
 
     Returns
     -------

@@ -30,6 +30,16 @@ def robustness_frame(df: pd.DataFrame) -> pd.DataFrame:
     order. Columns: ``cycle``, ``condition``, ``energy_kwh_nmpc``, ``t_cl1_max_c_nmpc``,
     ``above_ref_s_nmpc``, and per baseline ``energy_kwh_<b>``, ``saving_pct_<b>``,
     ``above_ref_s_<b>``.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The robustness study's results frame.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per cycle and condition.
     """
     ok = df[df["status"] == "ok"]
     rows = []
@@ -55,7 +65,18 @@ def robustness_frame(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def robustness_markdown(df: pd.DataFrame) -> str:
-    """The study's tables, one per cycle."""
+    """The study's tables, one per cycle.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The robustness study's results frame.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     frame = robustness_frame(df)
     names = {b: CONTROLLER_STYLE.get(b, (b, None))[0] for b in BASELINES}
     parts = ["# Robustness: the NMPC's saving under imperfect forecasts, models and sensors\n",
@@ -78,7 +99,20 @@ def robustness_markdown(df: pd.DataFrame) -> str:
 
 
 def robustness_figure(df: pd.DataFrame, path: Path) -> Path | None:
-    """Savings against each baseline and seconds above 48 degC per condition, one row per cycle."""
+    """Savings against each baseline and seconds above 48 degC per condition, one row per cycle.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The robustness study's results frame.
+    path : pathlib.Path
+        PNG file to write.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The written file, None when there is nothing to draw.
+    """
     frame = robustness_frame(df)
     if frame.empty:
         return None

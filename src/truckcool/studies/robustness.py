@@ -69,7 +69,20 @@ class Condition:
 
 def conditions(identified: dict[str, float] | None = None,
                base: CircuitParams | None = None) -> list[Condition]:
-    """The study's conditions in table order (``identified``: the fitted model, if any)."""
+    """The study's conditions in table order (``identified``: the fitted model, if any).
+
+    Parameters
+    ----------
+    identified : dict, optional
+        Fitted Table 4 parameters (:func:`identified_model`).
+    base : CircuitParams, optional
+        The plant's parameters (default: Appendix A).
+
+    Returns
+    -------
+    list of Condition
+        The conditions.
+    """
     base = base or CircuitParams()
     out = [Condition("nominal", "nominal")]
     model_users = ("nmpc", "pi-tuned")
@@ -98,7 +111,26 @@ def robustness_scenarios(cycles: Sequence[str] = PAPER_CYCLES,
                          identified: dict[str, float] | None = None,
                          base: CircuitParams | None = None,
                          duration_s: float | None = None) -> list[Scenario]:
-    """Every run of the study; each scenario's label is its condition's name."""
+    """Every run of the study; each scenario's label is its condition's name.
+
+    Parameters
+    ----------
+    cycles : sequence of str
+        Cycles (default: the paper's three).
+    ambient_c : float
+        Ambient temperature, degC.
+    identified : dict, optional
+        Fitted Table 4 parameters.
+    base : CircuitParams, optional
+        The plant's parameters.
+    duration_s : float, optional
+        Truncate every cycle to its first seconds.
+
+    Returns
+    -------
+    list of Scenario
+        Per cycle and condition, the controllers the condition affects.
+    """
     runs = []
     for cycle in cycles:
         check_cycle(cycle)
@@ -116,6 +148,18 @@ def identified_model(out_dir: str | Path, seed: int = IDENTIFY_SEED) -> dict[str
 
     Fitted once per study directory (``DIR/identified/``, the same files ``identify``
     writes) and read back on a rerun; delete that folder to refit.
+
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        The study folder.
+    seed : int
+        Seed of the virtual bench.
+
+    Returns
+    -------
+    dict
+        ``{parameter: fitted value}``.
     """
     import json
 
