@@ -30,7 +30,23 @@ CYCLE_NAMES: tuple[str, ...] = ("selv-like", *VECTO_FILES)
 
 
 def resolve_cycles_dir(cycles_dir: str | Path | None = None) -> Path:
-    """The cycles folder: the argument, else ``$TRUCKCOOL_CYCLES_DIR``; it must exist."""
+    """The cycles folder: the argument, else ``$TRUCKCOOL_CYCLES_DIR``; it must exist.
+
+    Parameters
+    ----------
+    cycles_dir : path, optional
+        Folder of the VECTO ``.vdri`` files.
+
+    Returns
+    -------
+    pathlib.Path
+        The existing folder.
+
+    Raises
+    ------
+    InputError
+        Neither given nor set, or the folder does not exist.
+    """
     if cycles_dir is None:
         env = os.environ.get(CYCLES_DIR_ENV)
         if not env:
@@ -63,6 +79,12 @@ def load_cycle(name_or_path: str, cycles_dir: str | Path | None = None, *,
         Separator, decimal mark, encoding of a cycle file (else detected).
     mapping : dict, optional
         Column names of a cycle file read as cycle columns (``{"Speed": "v_kmh"}``).
+
+    Returns
+    -------
+    Cycle
+        The validated cycle (distance or time based), named after the registered name or the
+        file.
 
     Raises
     ------

@@ -21,7 +21,18 @@ CLIMB_THRESHOLD_PCT = 2.0
 
 
 def runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """(start, stop) index pairs (stop exclusive) of the runs of True in a boolean array."""
+    """(start, stop) index pairs (stop exclusive) of the runs of True in a boolean array.
+
+    Parameters
+    ----------
+    mask : numpy.ndarray
+        Boolean array.
+
+    Returns
+    -------
+    list of (int, int)
+        The runs, in order.
+    """
     m = np.concatenate([[False], np.asarray(mask, bool), [False]]).astype(np.int8)
     d = np.diff(m)
     return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist(),
@@ -54,7 +65,18 @@ class CycleStats:
 
 
 def cycle_statistics(trace: DriveTrace) -> CycleStats:
-    """Compute :class:`CycleStats` of a 1 Hz drive trace."""
+    """Compute :class:`CycleStats` of a 1 Hz drive trace.
+
+    Parameters
+    ----------
+    trace : DriveTrace
+        The 1 Hz drive (``truckcool.vehicle.drive``), or a time-based cycle's trace.
+
+    Returns
+    -------
+    CycleStats
+        Distance (km), duration (s), speeds, stops, grades, climbs and acceleration events.
+    """
     v = trace.v_kmh
     still = v <= 1e-6
     stop_runs = runs(still)

@@ -152,6 +152,18 @@ def coerce_override(key: str, value: Any) -> OverrideValue:
     ------
     InputError
         Unknown section, or a value that cannot be the field's type.
+
+    Parameters
+    ----------
+    key : str
+        ``section.key`` (or ``section.sub.key``).
+    value : object
+        The override.
+
+    Returns
+    -------
+    bool, int, float, str or tuple of float
+        ``value`` in the field's type.
     """
     section, _, name = key.partition(".")
     if section not in SECTIONS or not name:
@@ -256,7 +268,25 @@ def load_run_config(path: str | Path | None = None, *, nmpc_overrides: dict | No
                     overrides: typing.Iterable[tuple[str, Any]] = ()) -> RunConfig:
     """Read and validate a run configuration file (the defaults when ``path`` is None).
 
-    See :func:`run_config_from_dict` for ``nmpc_overrides`` and ``overrides``.
+    Parameters
+    ----------
+    path : path, optional
+        A run configuration TOML; None gives the defaults of every table.
+    nmpc_overrides : dict, optional
+        ``[nmpc]`` fields over the file's (see :func:`run_config_from_dict`).
+    overrides : iterable of (str, value)
+        ``("section.key", value)`` pairs over the file's, typed by the schema.
+
+    Returns
+    -------
+    RunConfig
+        The validated configuration.
+
+    Raises
+    ------
+    InputError
+        Unreadable TOML, an unknown table or key, a wrong type or a non-physical value,
+        naming the file and the key.
     """
     data: dict[str, Any] = read_toml(path) if path is not None else {}
     source = str(path) if path is not None else "<defaults>"
@@ -267,7 +297,24 @@ def load_run_config(path: str | Path | None = None, *, nmpc_overrides: dict | No
 def run_config_from_text(text: str | None, *, source: str = "<run config>",
                          overrides: typing.Iterable[tuple[str, Any]] = (),
                          nmpc_overrides: dict | None = None) -> RunConfig:
-    """Validate run-configuration TOML text (a study ships the file's content to workers)."""
+    """Validate run-configuration TOML text (a study ships the file's content to workers).
+
+    Parameters
+    ----------
+    text : str or None
+        TOML text; None or empty gives the defaults.
+    source : str
+        Name of the text's origin in error messages (the file name).
+    overrides : iterable of (str, value)
+        ``("section.key", value)`` pairs over the text's.
+    nmpc_overrides : dict, optional
+        ``[nmpc]`` fields over the text's.
+
+    Returns
+    -------
+    RunConfig
+        The validated configuration.
+    """
     try:
         data = tomllib.loads(text) if text else {}
     except tomllib.TOMLDecodeError as err:
@@ -322,6 +369,18 @@ def run_config_toml(config: RunConfig | None = None, *, header: str = "") -> str
     Loadable with :func:`load_run_config` (``truckcool params --toml > run.toml``).
     ``[controller_circuit]`` is written empty: it holds only the keys in which the controller's
     model differs from the plant's.
+
+    Parameters
+    ----------
+    config : RunConfig, optional
+        The configuration to write (default: the defaults).
+    header : str
+        Comment text put at the top.
+
+    Returns
+    -------
+    str
+        The TOML text.
     """
     config = config or RunConfig()
     lines = [f"# {h}" for h in header.splitlines()] if header else []

@@ -36,13 +36,37 @@ def cumulative_energy_kwh(t_s: np.ndarray, p_w: np.ndarray) -> np.ndarray:
 
     ``p_w[i]`` holds from ``t_s[i]`` to ``t_s[i + 1]``, so the value at ``t_s[i]`` is the sum of
     the intervals before it: 0 at the first instant, the run's energy at the last.
+
+    Parameters
+    ----------
+    t_s : numpy.ndarray
+        Instants, s.
+    p_w : numpy.ndarray
+        Power held from each instant to the next, W.
+
+    Returns
+    -------
+    numpy.ndarray
+        Cumulative energy at each instant, kWh.
     """
     steps = np.asarray(p_w, float)[:-1] * np.diff(np.asarray(t_s, float))
     return np.concatenate(([0.0], np.cumsum(steps))) / J_PER_KWH
 
 
 def limits_held(maxima_c: dict[str, float]) -> dict[str, bool]:
-    """Per component, whether its maximum respected its limit (T_cl1 <= 60, others <)."""
+    """Per component, whether its maximum respected its limit (T_cl1 <= 60, others <).
+
+    Parameters
+    ----------
+    maxima_c : dict
+        ``{component: maximum temperature, degC}`` for the components of
+        :data:`COMPONENT_LIMITS_C`.
+
+    Returns
+    -------
+    dict
+        ``{component: held}``.
+    """
     out = {}
     for name, limit in COMPONENT_LIMITS_C.items():
         value = maxima_c[name]
@@ -81,10 +105,12 @@ class SimulationResult:
 
     @property
     def distance_km(self) -> float:
+        """Distance covered by the run, km."""
         return float(self.s_m[-1] - self.s_m[0]) / 1000.0
 
     @property
     def duration_s(self) -> float:
+        """Simulated time from the first to the last sample, s."""
         return float(self.t_s[-1] - self.t_s[0])
 
     def energies_kwh(self) -> tuple[float, float]:
@@ -121,8 +147,7 @@ class SimulationResult:
                    ) -> dict[str, float]:
         """The paper's cost J (Eq. 35) of this run, the same way for every controller.
 
-        Returns ``j_total``, ``j_temp``, ``j_energy`` (:func:`truckcool.control.cost.
-        closed_loop_cost`) and ``t_cl1_above_ref_s``, the seconds with T_cl1 above ``t_ref_c``.
+        Returns ``j_total``, ``j_temp``, ``j_energy`` (:func:`truckcool.control.cost.closed_loop_cost`) and ``t_cl1_above_ref_s``, the seconds with T_cl1 above ``t_ref_c``.
         """
         from truckcool.control.cost import closed_loop_cost
 

@@ -65,7 +65,7 @@ class LossMap:
                 + (1 - tn) * tm * z[i, k + 1] + tn * tm * z[i + 1, k + 1])
 
     def efficiency(self, n_rpm, m_nm) -> np.ndarray:
-        """Efficiency (motoring: P_mech/(P_mech+loss); generating: (|P|-loss)/|P|); NaN at P=0."""
+        """Efficiency (motoring: P_mech/(P_mech+loss); generating: ``(|P|-loss)/|P|``); NaN at P=0."""
         p = np.asarray(m_nm, float) * np.asarray(n_rpm, float) * np.pi / 30.0
         loss = self(n_rpm, m_nm)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -74,7 +74,23 @@ class LossMap:
 
 
 def read_loss_map(path: str | Path) -> LossMap:
-    """Read and validate a loss map file (see module docstring)."""
+    """Read and validate a loss map file (see module docstring).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file.
+
+    Returns
+    -------
+    LossMap
+        The validated data.
+
+    Raises
+    ------
+    InputError
+        Naming the file, the line and the problem.
+    """
     t = read_table(path)
     n, m, loss = pick_columns(t, ("n_m_rpm", "m_m_nm", "p_loss_w"))
     _check(t, loss < 0, "negative loss: efficiency > 1")
@@ -126,7 +142,23 @@ class TorqueLimits:
 
 
 def read_torque_limits(path: str | Path) -> TorqueLimits:
-    """Read and validate a torque-limit file (``n_m_rpm,m_max_nm,m_min_nm``)."""
+    """Read and validate a torque-limit file (``n_m_rpm,m_max_nm,m_min_nm``).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file.
+
+    Returns
+    -------
+    TorqueLimits
+        The validated data.
+
+    Raises
+    ------
+    InputError
+        Naming the file, the line and the problem.
+    """
     t = read_table(path)
     n, hi, lo = pick_columns(t, ("n_m_rpm", "m_max_nm", "m_min_nm"))
     _check(t, np.concatenate([[False], np.diff(n) <= 0]), "non-monotonic speed axis")
@@ -149,7 +181,23 @@ class FcAuxHeat:
 
 
 def read_fc_aux_heat(path: str | Path) -> FcAuxHeat:
-    """Read and validate a fuel-cell auxiliary heat curve (``p_fc_net_w,q_aux_heat_w``)."""
+    """Read and validate a fuel-cell auxiliary heat curve (``p_fc_net_w,q_aux_heat_w``).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file.
+
+    Returns
+    -------
+    FcAuxHeat
+        The validated data.
+
+    Raises
+    ------
+    InputError
+        Naming the file, the line and the problem.
+    """
     t = read_table(path)
     p, q = pick_columns(t, ("p_fc_net_w", "q_aux_heat_w"))
     _check(t, np.concatenate([[False], np.diff(p) <= 0]), "non-monotonic power axis")
@@ -180,20 +228,64 @@ def _cached(kind: str, path: Path):
 
 
 def load_motor_loss_map(path: str | Path | None = None) -> LossMap:
-    """The motor loss map (per motor): a user's file, or the shipped surrogate."""
+    """The motor loss map (per motor): a user's file, or the shipped surrogate.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        A motor loss map file of the documented format (default: the shipped surrogate).
+
+    Returns
+    -------
+    LossMap
+        The validated data.
+    """
     return _cached("loss", Path(path or DATA_DIR / MOTOR_LOSS_FILE))
 
 
 def load_inverter_loss_map(path: str | Path | None = None) -> LossMap:
-    """The SiC inverter loss map (per inverter): a user's file, or the shipped surrogate."""
+    """The SiC inverter loss map (per inverter): a user's file, or the shipped surrogate.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        A inverter loss map file of the documented format (default: the shipped surrogate).
+
+    Returns
+    -------
+    LossMap
+        The validated data.
+    """
     return _cached("loss", Path(path or DATA_DIR / INVERTER_LOSS_FILE))
 
 
 def load_torque_limits(path: str | Path | None = None) -> TorqueLimits:
-    """The motor torque limits (per motor): a user's file, or the shipped surrogate."""
+    """The motor torque limits (per motor): a user's file, or the shipped surrogate.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        A torque-limit file of the documented format (default: the shipped surrogate).
+
+    Returns
+    -------
+    TorqueLimits
+        The validated data.
+    """
     return _cached("limits", Path(path or DATA_DIR / TORQUE_LIMITS_FILE))
 
 
 def load_fc_aux_heat(path: str | Path | None = None) -> FcAuxHeat:
-    """The fuel-cell auxiliary heat curve (per unit): a user's file, or the shipped surrogate."""
+    """The fuel-cell auxiliary heat curve (per unit): a user's file, or the shipped surrogate.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        A fuel-cell auxiliary heat file of the documented format (default: the shipped surrogate).
+
+    Returns
+    -------
+    FcAuxHeat
+        The validated data.
+    """
     return _cached("fc", Path(path or DATA_DIR / FC_AUX_HEAT_FILE))
