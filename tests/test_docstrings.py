@@ -205,3 +205,24 @@ def test_walk_finds_the_main_entry_points(name):
     obj = importlib.import_module(name.rsplit(".", 1)[0])
     target = getattr(obj, name.rsplit(".", 1)[1])
     assert f"{target.__module__}.{target.__name__}" in found
+
+
+def test_api_pages_list_every_module():
+    """docs/reference/api is what scripts/make_api_pages.py writes for the package as it is."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("make_api_pages",
+                                                  root / "scripts" / "make_api_pages.py")
+    gen = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen)
+    want = gen.parts()
+    api = root / "docs" / "reference" / "api"
+    assert sorted(p.stem for p in api.glob("*.rst")) == sorted(want), \
+        "run python scripts/make_api_pages.py"
+    for name, modules in want.items():
+        assert (api / f"{name}.rst").read_text() == gen.page(name, modules), \
+            f"{name}: run python scripts/make_api_pages.py"
+    toc = (root / "docs" / "reference" / "api.md").read_text()
+    assert all(f"api/{name}\n" in toc for name in want)
