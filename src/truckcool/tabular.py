@@ -112,12 +112,40 @@ QUANTITIES: dict[str, str] = {
 
 
 def units_of(quantity: str) -> dict[str, tuple[float, float]]:
-    """The unit suffixes of ``quantity`` (first = canonical) and their conversions."""
+    """The unit suffixes of ``quantity`` (first = canonical) and their conversions.
+
+    Parameters
+    ----------
+    quantity : str
+        A quantity of :data:`QUANTITIES`, e.g. ``t_amb`` or ``v``.
+
+    Returns
+    -------
+    dict of str to tuple of (float, float)
+        ``{unit suffix: (factor, offset)}`` of its dimension (:data:`UNITS`): canonical value
+        = factor * value + offset.
+
+    Raises
+    ------
+    KeyError
+        When ``quantity`` is not in :data:`QUANTITIES`.
+    """
     return UNITS[QUANTITIES[quantity]]
 
 
 def canonical_name(quantity: str) -> str:
-    """``quantity_<canonical unit>``, e.g. ``v_kmh``, ``t_amb_c``."""
+    """``quantity_<canonical unit>``, e.g. ``v_kmh``, ``t_amb_c``.
+
+    Parameters
+    ----------
+    quantity : str
+        A quantity of :data:`QUANTITIES`.
+
+    Returns
+    -------
+    str
+        The column name of ``quantity`` in its canonical unit (the first of its row).
+    """
     return f"{quantity}_{next(iter(units_of(quantity)))}"
 
 
@@ -130,6 +158,13 @@ def parse_column_name(name: str, quantities: Iterable[str] = QUANTITIES) -> tupl
         A column name such as ``t_cl1_c`` or ``v_m_s``.
     quantities : iterable of str
         The quantities of the format being read (default: all of :data:`QUANTITIES`).
+
+    Returns
+    -------
+    tuple of (str, str) or None
+        ``(quantity, unit suffix)``; ``None`` when the name starts with none of
+        ``quantities`` followed by ``_``, or its suffix is longer than any unit of the
+        quantity (another column sharing the prefix, ``t_coolant_in_c``).
 
     Raises
     ------
@@ -152,7 +187,23 @@ def parse_column_name(name: str, quantities: Iterable[str] = QUANTITIES) -> tupl
 
 
 def to_canonical(values: np.ndarray, quantity: str, unit: str) -> np.ndarray:
-    """``values`` in ``unit`` converted to the canonical unit of ``quantity``."""
+    """``values`` in ``unit`` converted to the canonical unit of ``quantity``.
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        Values in ``unit``.
+    quantity : str
+        A quantity of :data:`QUANTITIES`.
+    unit : str
+        A unit suffix of ``quantity`` (a key of :func:`units_of`).
+
+    Returns
+    -------
+    numpy.ndarray
+        The values as floats in the canonical unit (factor * value + offset); overflow gives
+        ``inf`` without a warning.
+    """
     factor, offset = units_of(quantity)[unit]
     if factor == 1.0 and offset == 0.0:
         return np.asarray(values, float)
@@ -161,7 +212,22 @@ def to_canonical(values: np.ndarray, quantity: str, unit: str) -> np.ndarray:
 
 
 def missing_message(missing: Sequence[str], found: Iterable[str], what: str = "column") -> str:
-    """One message naming every missing column at once (``missing column(s) a, b; found: ...``)."""
+    """One message naming every missing column at once (``missing column(s) a, b; found: ...``).
+
+    Parameters
+    ----------
+    missing : sequence of str
+        The missing names, joined with ``; ``.
+    found : iterable
+        The names that are there, joined with ``, `` (``-`` when none).
+    what : str
+        The word for one item (``column``); an ``s`` is added for more than one.
+
+    Returns
+    -------
+    str
+        ``missing <what> <a; b> (found: <c, d>)``.
+    """
     word = what if len(missing) == 1 else what + "s"
     return f"missing {word} {'; '.join(missing)} (found: {', '.join(map(str, found)) or '-'})"
 
@@ -205,6 +271,20 @@ class Dialect:
 
 def read_text(path: str | Path, encoding: str | None = None) -> tuple[str, str]:
     """The text of ``path`` and the encoding it was read with (see the module doc).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file to read.
+    encoding : str, optional
+        The encoding to decode with (``utf-8`` also strips a byte-order mark); None detects
+        it: UTF-16 by its byte-order mark, else the first of :data:`ENCODINGS` that decodes.
+
+    Returns
+    -------
+    tuple of (str, str)
+        The decoded text and the encoding used (``utf-16``, the given one or one of
+        :data:`ENCODINGS`).
 
     Raises
     ------
@@ -253,7 +333,23 @@ _DECIMAL_COMMA = re.compile(r"(?:^|[;\t ])[-+]?\d+,\d+(?:[eE][-+]?\d+)?\s*(?:[;\
 
 
 def sniff_dialect(text: str, given: Dialect | None = None, encoding: str = "utf-8") -> Dialect:
-    """The dialect of ``text``: the given fields, the rest detected (see the module doc)."""
+    """The dialect of ``text``: the given fields, the rest detected (see the module doc).
+
+    Parameters
+    ----------
+    text : str
+        The decoded file text; its first non-blank, non-``#`` line is the header, the next
+        five such lines the data looked at for decimal commas.
+    given : Dialect, optional
+        Fields fixed by the user; None (or a field None) is detected.
+    encoding : str
+        The encoding to record when ``given`` names none (the one the text was read with).
+
+    Returns
+    -------
+    Dialect
+        Separator, decimal mark and encoding, all set.
+    """
     given = given or Dialect()
     header, data = _header_and_data(text)
     sep = given.sep
@@ -274,6 +370,19 @@ def dialect_hint(text: str, used: Dialect) -> str:
 
     The data lines count too: a header written with commas above rows separated by
     semicolons (hand-edited Excel exports) is recognised by its rows.
+
+    Parameters
+    ----------
+    text : str
+        The decoded file text.
+    used : Dialect
+        The dialect the text was parsed with.
+
+    Returns
+    -------
+    str
+        The hint naming the likely dialect and the ``--sep``/``--decimal`` flags to pass, or
+        ``""`` when the likely separator and decimal mark are the ones used.
     """
     likely = sniff_dialect(text, encoding=used.encoding or "utf-8")
     _, data = _header_and_data(text)
@@ -291,7 +400,21 @@ def dialect_hint(text: str, used: Dialect) -> str:
 
 
 def split_fields(line: str, dialect: Dialect) -> list[str]:
-    """The stripped fields of one CSV line, decimal commas turned into points."""
+    """The stripped fields of one CSV line, decimal commas turned into points.
+
+    Parameters
+    ----------
+    line : str
+        One line of the file.
+    dialect : Dialect
+        Its dialect; ``sep`` splits the line, ``decimal == ","`` turns every comma of a field
+        into a point.
+
+    Returns
+    -------
+    list of str
+        The fields, whitespace stripped.
+    """
     fields = [f.strip() for f in line.split(dialect.sep)]
     if dialect.decimal == ",":
         fields = [f.replace(",", ".") for f in fields]
@@ -301,7 +424,18 @@ def split_fields(line: str, dialect: Dialect) -> list[str]:
 # --- ISO time ----------------------------------------------------------------------------
 
 def is_time_column(name: str) -> bool:
-    """Whether ``name`` is a column of ISO 8601 timestamps (:data:`TIME_COLUMNS`)."""
+    """Whether ``name`` is a column of ISO 8601 timestamps (:data:`TIME_COLUMNS`).
+
+    Parameters
+    ----------
+    name : str
+        A column name; compared stripped and in lower case.
+
+    Returns
+    -------
+    bool
+        True for ``time`` or ``timestamp``.
+    """
     return name.strip().lower() in TIME_COLUMNS
 
 
@@ -309,6 +443,20 @@ def iso_seconds(values: Sequence[str], on_error: Callable[[int, str], Exception]
     """Seconds since the first row of ISO 8601 date-times (``2026-07-01T08:00:00``).
 
     ``on_error(row, text)`` makes the exception raised for the first field that is not one.
+
+    Parameters
+    ----------
+    values : sequence of str
+        The cells of the time column, one per row.
+    on_error : callable
+        ``on_error(row, text) -> Exception`` for the first cell (0-based ``row``, stripped
+        ``text``) that does not parse; the exception it returns is raised.
+
+    Returns
+    -------
+    numpy.ndarray
+        Float seconds of each row since the first row, s (time-zone aware stamps are
+        compared in UTC); empty for no values.
     """
     text = pd.Series([str(v).strip() for v in values], dtype=object)
     if text.empty:
@@ -324,7 +472,24 @@ def iso_seconds(values: Sequence[str], on_error: Callable[[int, str], Exception]
 
 def iso_error(path, name: str,
               line_of: Callable[[int], int | None]) -> Callable[[int, str], Exception]:
-    """The ``on_error`` of :func:`iso_seconds` for column ``name`` of file ``path``."""
+    """The ``on_error`` of :func:`iso_seconds` for column ``name`` of file ``path``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file, named in the error.
+    name : str
+        The time column, named in the error.
+    line_of : callable
+        ``line_of(row) -> int or None``: the file line of data row ``row`` (e.g.
+        :meth:`Frame.line`).
+
+    Returns
+    -------
+    callable
+        ``make(row, text) -> InputError`` naming the file, its line, the column and the bad
+        text.
+    """
     def make(row: int, text: str) -> Exception:
         return InputError(f"column '{name}': '{text}' is not an ISO 8601 date-time "
                           f"(2026-07-01T08:00:00); name a column of seconds t_s",
@@ -366,6 +531,23 @@ def read_frame(path: str | Path, dialect: Dialect | None = None,
 
     Leading ``#`` lines of a CSV are comments. A ``time``/``timestamp`` column of ISO
     date-times becomes ``t_s`` (seconds from the first row). Parquet columns keep their types.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file; ``.parquet`` or ``.pq`` is read as Parquet, anything else as CSV.
+    dialect : Dialect, optional
+        The CSV dialect; None (or fields None) detected by :func:`sniff_dialect`. Ignored for
+        Parquet.
+    mapping : dict of str to str, optional
+        ``{source column: new name}`` applied to the header (:func:`apply_mapping`).
+
+    Returns
+    -------
+    Frame
+        The table (CSV cells as stripped text with decimal points, Parquet columns typed),
+        the file line of its first data row (None for Parquet), the dialect used and the
+        dialect hint.
 
     Raises
     ------
@@ -418,6 +600,25 @@ def numeric(frame: Frame, name: str, *, allow_missing: bool = False) -> np.ndarr
 
     With ``allow_missing``, blank cells, ``nan``, ``NA``, ``n/a`` and ``null`` are NaN;
     otherwise they are errors too (naming the line or row and the dialect hint).
+
+    Parameters
+    ----------
+    frame : Frame
+        The table read by :func:`read_frame`.
+    name : str
+        The column.
+    allow_missing : bool
+        Whether missing cells become NaN instead of an error.
+
+    Returns
+    -------
+    numpy.ndarray
+        The column as floats (NaN only for missing cells with ``allow_missing``).
+
+    Raises
+    ------
+    InputError
+        A cell that is not a finite number (or missing without ``allow_missing``).
     """
     col = frame.data[name]
     text = col.astype(object).where(col.notna(), "").astype(str).str.strip()
@@ -439,7 +640,28 @@ def numeric(frame: Frame, name: str, *, allow_missing: bool = False) -> np.ndarr
 def parse_mapping(items: Iterable[str], source: str = "--map",
                   check: Callable[[dict[str, str], str], None] | None = None) -> dict[str, str]:
     """``["Coolant T=t_cl1_c", ...]`` -> ``{"Coolant T": "t_cl1_c"}``; ``check`` validates the
-    targets of the format being read (it raises :class:`InputError`)."""
+    targets of the format being read (it raises :class:`InputError`).
+
+    Parameters
+    ----------
+    items : iterable of str
+        ``SOURCE COLUMN=canonical_name`` items; split at the last ``=``, both sides stripped.
+    source : str
+        Where the items come from, named in an error (the CLI option).
+    check : callable, optional
+        ``check(mapping, source)`` validating the targets, e.g. a
+        :func:`check_mapping_targets` with the format's quantities.
+
+    Returns
+    -------
+    dict of str to str
+        ``{source column: target name}``.
+
+    Raises
+    ------
+    InputError
+        An item without ``=``, or a target ``check`` refuses.
+    """
     mapping = {}
     for item in items:
         if "=" not in item:
@@ -454,7 +676,26 @@ def parse_mapping(items: Iterable[str], source: str = "--map",
 
 def load_mapping(path: str | Path,
                  check: Callable[[dict[str, str], str], None] | None = None) -> dict[str, str]:
-    """Column mapping from a TOML file with a ``[columns]`` table: ``"Coolant T" = "t_cl1_c"``."""
+    """Column mapping from a TOML file with a ``[columns]`` table: ``"Coolant T" = "t_cl1_c"``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The TOML file; it holds only the ``[columns]`` table, of string values.
+    check : callable, optional
+        ``check(mapping, source)`` validating the targets (see :func:`parse_mapping`).
+
+    Returns
+    -------
+    dict of str to str
+        ``{source column: target name}``.
+
+    Raises
+    ------
+    InputError
+        An unreadable file, other tables or keys, a non-string value, a target ``check``
+        refuses.
+    """
     from truckcool.params import read_toml
 
     data = read_toml(path)
@@ -469,7 +710,26 @@ def load_mapping(path: str | Path,
 
 def check_mapping_targets(mapping: dict[str, str], source: str, quantities: Iterable[str],
                           extra: Iterable[str] = (), what: str = "column") -> None:
-    """Refuse a mapping target that is no ``quantity_unit`` of ``quantities`` nor in ``extra``."""
+    """Refuse a mapping target that is no ``quantity_unit`` of ``quantities`` nor in ``extra``.
+
+    Parameters
+    ----------
+    mapping : dict of str to str
+        ``{source column: target name}``.
+    source : str
+        Where the mapping comes from (CLI option or file), named in the error.
+    quantities : iterable of str
+        The quantities of the format being read; the first names the example in the error.
+    extra : iterable of str
+        Other target names the format accepts as they are.
+    what : str
+        The word for a target in the error (``column``).
+
+    Raises
+    ------
+    InputError
+        A target with an unknown unit or that is no column of the format.
+    """
     quantities = tuple(quantities)
     for src, dst in mapping.items():
         if dst in extra:
@@ -485,7 +745,27 @@ def check_mapping_targets(mapping: dict[str, str], source: str, quantities: Iter
 
 
 def apply_mapping(header: Sequence[str], mapping: dict[str, str] | None, path) -> list[str]:
-    """``header`` with the mapped names replaced; a mapped column not in it is an error."""
+    """``header`` with the mapped names replaced; a mapped column not in it is an error.
+
+    Parameters
+    ----------
+    header : sequence of str
+        The column names of the file.
+    mapping : dict of str to str or None
+        ``{source column: new name}``; None or empty leaves the header as it is.
+    path : str or pathlib.Path
+        The file, named in the error.
+
+    Returns
+    -------
+    list of str
+        The header, mapped names replaced.
+
+    Raises
+    ------
+    InputError
+        A source column of ``mapping`` that is not in ``header``.
+    """
     if not mapping:
         return list(header)
     for src in mapping:
@@ -501,6 +781,26 @@ def canonical_frame(frame: Frame, quantities: Iterable[str]) -> pd.DataFrame:
 
     Other columns are kept, as numbers where every cell is one. Two columns giving one
     quantity, an unknown unit and text in a unit-suffixed column are errors.
+
+    Parameters
+    ----------
+    frame : Frame
+        The table read by :func:`read_frame`.
+    quantities : iterable of str
+        The quantities of the format being read (see :func:`parse_column_name`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One column per column of ``frame`` (same index and ``attrs``): the unit-suffixed ones
+        as floats in canonical name and unit, the others as numbers where every cell is one,
+        else unchanged.
+
+    Raises
+    ------
+    InputError
+        An unknown unit, two columns of one quantity, a cell that is not a finite number or
+        a value out of range after conversion.
     """
     out = pd.DataFrame(index=frame.data.index)
     given: dict[str, str] = {}
