@@ -35,7 +35,19 @@ class _Info(ctypes.Structure):
 
 def settings_struct(problem: NMPCProblem):
     """The ``tc_nmpc_settings`` of ``problem`` (its parameters, weights, ranges, rates, tolerances)
-    as a ctypes structure, for :class:`CNMPCController` (runtime settings of one export)."""
+    as a ctypes structure, for :class:`CNMPCController` (runtime settings of one export).
+
+    Parameters
+    ----------
+    problem : NMPCProblem
+        A problem of the export's structure; its circuit parameters, cost settings, speed
+        bounds and rate limits (rpm), SQP tolerance and iteration limit are copied.
+
+    Returns
+    -------
+    ctypes.Structure
+        The ``tc_nmpc_settings`` structure (sized to the problem's parameter vectors).
+    """
     n_pc, n_q = problem.p_circuit.size, problem.q_settings.size
 
     class Settings(ctypes.Structure):
@@ -157,6 +169,18 @@ def write_replay(path, records) -> Path:
     """Write recorded (measurement, command) pairs in the C harness's replay format.
 
     Per sample: x[5] d[5] last[2] n_rows preview[n_rows * 5] command[2], full precision.
+
+    Parameters
+    ----------
+    path : path
+        The replay file, written atomically (:func:`truckcool.fileio.write_text`).
+    records : sequence of tuple of (Measurement, Command)
+        The pairs, e.g. :attr:`RecordingController.records`; the first line is their count.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
     """
     lines = [str(len(records))]
     fmt = lambda a: " ".join(repr(float(v)) for v in np.ravel(a))  # noqa: E731

@@ -36,7 +36,19 @@ PLATFORM = "linux64"
 
 
 def input_names(preview_s: int) -> list[tuple[int, str, str]]:
-    """(value reference, name, description) of every input, in value-reference order."""
+    """(value reference, name, description) of every input, in value-reference order.
+
+    Parameters
+    ----------
+    preview_s : int
+        Preview rows of the FMU (one per second ahead, row 0 the current disturbance).
+
+    Returns
+    -------
+    list of tuple of (int, str, str)
+        The measured states ``x_<state>`` (value references from ``VR_X``), then the
+        disturbances ``d_<channel>_<r>`` at ``VR_D + 5 r + channel``.
+    """
     out = [(VR_X + i, f"x_{n}", f"measured state {n}") for i, n in enumerate(STATE_NAMES)]
     for r in range(preview_s):
         for ch, n in enumerate(DISTURBANCE_NAMES):
@@ -60,7 +72,26 @@ class Variable:
 
 def model_description(model_identifier: str, guid: str, description: str,
                       variables: list[Variable], step_size_s: float) -> str:
-    """The FMI 2.0 co-simulation modelDescription.xml of ``variables`` (outputs calculated)."""
+    """The FMI 2.0 co-simulation modelDescription.xml of ``variables`` (outputs calculated).
+
+    Parameters
+    ----------
+    model_identifier : str
+        The model name and co-simulation model identifier (the binary's file name).
+    guid : str
+        The FMU's GUID (:func:`guid_of`).
+    description : str
+        The model description (XML-escaped here).
+    variables : list of Variable
+        The scalar variables; outputs are listed in ``Outputs`` and ``InitialUnknowns``.
+    step_size_s : float
+        The DefaultExperiment step size, s.
+
+    Returns
+    -------
+    str
+        The XML text.
+    """
     rows = []
     for v in variables:
         if v.causality == "output":
@@ -102,7 +133,26 @@ def model_description(model_identifier: str, guid: str, description: str,
 
 def write_fmu(target: Path, xml: str, model_identifier: str, binary: Path,
               sources: list[tuple[Path, str]]) -> Path:
-    """Zip an FMU: modelDescription.xml, the Linux x86-64 binary, ``(file, name)`` sources."""
+    """Zip an FMU: modelDescription.xml, the Linux x86-64 binary, ``(file, name)`` sources.
+
+    Parameters
+    ----------
+    target : pathlib.Path
+        The FMU file, written atomically (:func:`truckcool.fileio.atomic_path`).
+    xml : str
+        The modelDescription.xml text (:func:`model_description`).
+    model_identifier : str
+        The binary is stored as ``binaries/linux64/<model_identifier>.so``.
+    binary : pathlib.Path
+        The built shared library.
+    sources : list of tuple of (pathlib.Path, str)
+        ``(file, name)``: each file stored as ``sources/<name>``.
+
+    Returns
+    -------
+    pathlib.Path
+        ``target``.
+    """
     with atomic_path(target) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("modelDescription.xml", xml)
         z.write(binary, f"binaries/{PLATFORM}/{model_identifier}.so")
@@ -112,7 +162,18 @@ def write_fmu(target: Path, xml: str, model_identifier: str, binary: Path,
 
 
 def guid_of(*files: Path) -> str:
-    """A GUID from the content of the files the binary is built from."""
+    """A GUID from the content of the files the binary is built from.
+
+    Parameters
+    ----------
+    *files : pathlib.Path
+        The files, hashed in the order given.
+
+    Returns
+    -------
+    str
+        ``{8-4-4-4-12}`` hex digits of their SHA-256, braces included.
+    """
     h = hashlib.sha256()
     for f in files:
         h.update(Path(f).read_bytes())
@@ -140,6 +201,16 @@ def build_nmpc_fmu(info: ExportInfo, fmu_path=None) -> Path:
         An export of :func:`truckcool.export.nmpc_c.export_nmpc`.
     fmu_path : path, optional
         Where to write the FMU (default ``<export>/truckcool_nmpc.fmu``).
+
+    Returns
+    -------
+    pathlib.Path
+        The FMU written.
+
+    Raises
+    ------
+    truckcool.export.nmpc_c.BuildError
+        make failed or is missing (:func:`truckcool.export.nmpc_c.build`).
     """
     out = Path(info.out_dir)
     fmu_dir = out / "fmu"

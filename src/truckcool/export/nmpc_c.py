@@ -158,6 +158,15 @@ def export_nmpc(out_dir, problem: NMPCProblem | None = None) -> ExportInfo:
 def build(out_dir, *targets: str, jobs: int = 2) -> None:
     """Run ``make`` on an exported package (``C_FLAGS``); raise on a failed build.
 
+    Parameters
+    ----------
+    out_dir : path
+        The export folder (holding its Makefile).
+    *targets : str
+        The make targets; none builds the Makefile's default.
+    jobs : int
+        Parallel make jobs (``-j``).
+
     Raises
     ------
     BuildError

@@ -59,7 +59,17 @@ def build_plant_fmu(out_dir, params: Params | CircuitParams | None = None, x0_c=
     x0_c : array_like, optional
         Default initial state (``x0_<state>`` parameters), degC; default 25 degC everywhere.
     max_substep_s : float
-        Largest Rosenbrock step; a doStep of h takes ceil(h / max_substep_s) equal steps.
+        Largest Rosenbrock step, s; a doStep of h takes ceil(h / max_substep_s) equal steps.
+
+    Returns
+    -------
+    pathlib.Path
+        The FMU written, ``<out_dir>/truckcool_plant.fmu``.
+
+    Raises
+    ------
+    BuildError
+        No C compiler, or the compile failed.
     """
     circuit = params.circuit if isinstance(params, Params) else (params or CircuitParams())
     x0 = np.full(N_X, 25.0) if x0_c is None else np.asarray(x0_c, float).reshape(N_X)
@@ -124,6 +134,18 @@ static const double plant_x0_default[PLANT_NX] = {_c_list(x0)};
 
 def read_fmu_map(path=None) -> dict[str, dict[str, str]]:
     """The name map of a plant FMU: ``{section: {truckcool name: FMU name}}``.
+
+    Parameters
+    ----------
+    path : path, optional
+        A TOML file of ``[inputs]``, ``[outputs]`` and ``[initial_state]`` tables renaming
+        some names; None gives the defaults (the FMU of :func:`build_plant_fmu`).
+
+    Returns
+    -------
+    dict of str to dict of str to str
+        Every section with every truckcool name: the file's FMU names, the rest the
+        defaults (the name itself; ``x0_<state>`` for the initial state).
 
     Raises
     ------
