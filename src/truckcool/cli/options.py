@@ -59,6 +59,16 @@ def dialect_options(f):
 
     The values arrive as ``sep``, ``decimal``, ``encoding``; :func:`reading` turns them into a
     :class:`truckcool.tabular.Dialect`.
+
+    Parameters
+    ----------
+    f : callable
+        The click command function.
+
+    Returns
+    -------
+    callable
+        ``f`` with the options added.
     """
     f = click.option("--encoding", "encoding", metavar="NAME",
                      help="Text encoding of the CSV input (utf-8, cp1252, latin-1) "
@@ -75,6 +85,16 @@ def cycle_map_option(f):
     """``--map "Geschwindigkeit=v_kmh"`` (repeatable): read other column names of a cycle file.
 
     The value arrives as ``maps`` (a tuple of ``SOURCE=CANONICAL`` strings).
+
+    Parameters
+    ----------
+    f : callable
+        The click command function.
+
+    Returns
+    -------
+    callable
+        ``f`` with the option added.
     """
     return click.option("--map", "maps", multiple=True, metavar="SOURCE=CANONICAL",
                         help="Read a cycle-file column under a cycle column name, e.g. --map "
@@ -82,7 +102,20 @@ def cycle_map_option(f):
 
 
 def weather_option(f):
-    """``--weather FILE``: the ambient over time or distance (``t_s|s_m, t_amb_c``)."""
+    """``--weather FILE``: the ambient over time or distance (``t_s|s_m, t_amb_c``).
+
+    The value arrives as ``weather`` (a :class:`~pathlib.Path` or ``None``).
+
+    Parameters
+    ----------
+    f : callable
+        The click command function.
+
+    Returns
+    -------
+    callable
+        ``f`` with the option added.
+    """
     return click.option("--weather", "weather", type=click.Path(dir_okay=False, path_type=Path),
                         help="Weather CSV (t_s or s_m, and t_amb_c), interpolated onto the run: "
                              "a time-varying ambient instead of the constant --ambient.")(f)
@@ -90,7 +123,27 @@ def weather_option(f):
 
 def reading(sep=None, decimal=None, encoding=None, maps=()):
     """The :class:`~truckcool.tabular.Dialect` (None: detect) and the cycle-column mapping
-    (None: none) of the options above."""
+    (None: none) of the options above.
+
+    Parameters
+    ----------
+    sep, decimal, encoding : str, optional
+        The values of :func:`dialect_options` (see
+        :meth:`truckcool.tabular.Dialect.from_options`); all None: detect.
+    maps : sequence of str
+        The values of :func:`cycle_map_option`, checked against the cycle columns
+        (:func:`truckcool.cycles.readers.check_mapping`).
+
+    Returns
+    -------
+    tuple of (Dialect or None, dict of str to str or None)
+        The dialect and ``{source column: cycle column}``.
+
+    Raises
+    ------
+    truckcool.errors.InputError
+        A bad ``--sep``/``--decimal``/``--encoding`` or ``--map`` value.
+    """
     from truckcool.cycles.readers import check_mapping
     from truckcool.tabular import Dialect, parse_mapping
 
@@ -100,7 +153,18 @@ def reading(sep=None, decimal=None, encoding=None, maps=()):
 
 def given(param: str = "ambient_c") -> bool:
     """Whether the option ``param`` (its Python name) was given on the command line (or by
-    its environment variable), not taken from its default."""
+    its environment variable), not taken from its default.
+
+    Parameters
+    ----------
+    param : str
+        The option's Python name in the current click context.
+
+    Returns
+    -------
+    bool
+        True when its value came from the command line or the environment.
+    """
     from click.core import ParameterSource
 
     ctx = click.get_current_context()
