@@ -175,7 +175,7 @@ def write_replay(path, records) -> Path:
     path : path
         The replay file, written atomically (:func:`truckcool.fileio.write_text`).
     records : sequence of tuple of (Measurement, Command)
-        The pairs, e.g. :attr:`RecordingController.records`; the first line is their count.
+        The pairs, e.g. ``RecordingController.records``; the first line is their count.
 
     Returns
     -------
