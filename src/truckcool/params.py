@@ -81,6 +81,28 @@ def check_ambient_series(t_amb_c, *, what: str = "ambient", path: str | Path | N
     """:func:`check_ambient_c` per sample: the first sample outside the range is the error.
 
     ``line_of(row)`` gives the file line of a row (None: the message names no line).
+
+    Parameters
+    ----------
+    t_amb_c : array_like
+        Ambient temperatures, degC.
+    what : str
+        What the values are, named in the error.
+    path : str or pathlib.Path, optional
+        The file they come from, named in the error.
+    line_of : callable, optional
+        ``line_of(row) -> int``: the file line of sample ``row``.
+
+    Returns
+    -------
+    numpy.ndarray
+        The values as floats, all within :data:`AMBIENT_RANGE_C`.
+
+    Raises
+    ------
+    InputError
+        The first sample outside :data:`AMBIENT_RANGE_C` (-40..60 degC) or NaN (see
+        :func:`check_ambient_c`).
     """
     values = np.asarray(t_amb_c, float)
     lo, hi = AMBIENT_RANGE_C

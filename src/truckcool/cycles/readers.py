@@ -77,7 +77,19 @@ prefix with any unit suffix of the quantity (:mod:`truckcool.tabular`: ``v_kmh``
 
 
 def aliases(key: str) -> tuple[str, ...]:
-    """Every column name that gives ``key`` (a key of :data:`COLUMNS`)."""
+    """Every column name that gives ``key`` (a key of :data:`COLUMNS`).
+
+    Parameters
+    ----------
+    key : str
+        ``distance``, ``time``, ``speed``, ``grade``, ``stop`` or ``ambient``.
+
+    Returns
+    -------
+    tuple of str
+        Its VECTO names (``<v>``), then every prefix with every unit suffix of its quantity
+        (``v_kmh``, ``v_m_s``, ``speed_kmh``, ...), in lower case.
+    """
     quantity, vecto, prefixes = COLUMNS[key]
     return vecto + tuple(f"{p}_{u}" for p in prefixes for u in units_of(quantity))
 
@@ -93,7 +105,26 @@ def _find(table: Table, key: str) -> str | None:
 
 
 def column(table: Table, key: str) -> np.ndarray | None:
-    """Column ``key`` (see :data:`COLUMNS`) in its canonical unit, None if the file has none."""
+    """Column ``key`` (see :data:`COLUMNS`) in its canonical unit, None if the file has none.
+
+    Parameters
+    ----------
+    table : Table
+        The cycle file read by :func:`truckcool.cycles.table.read_table`.
+    key : str
+        A key of :data:`COLUMNS` (``speed``, ``grade``, ...).
+
+    Returns
+    -------
+    numpy.ndarray or None
+        The column in the canonical unit of its quantity (m, s, km/h, %, degC; a VECTO-named
+        column as it is), or None when no column name is one of :func:`aliases`.
+
+    Raises
+    ------
+    InputError
+        Two columns giving ``key``.
+    """
     name = _find(table, key)
     if name is None:
         return None
@@ -248,7 +279,21 @@ def read_cycle_file(path: str | Path, name: str | None = None, *,
 
 
 def check_mapping(mapping: dict[str, str], source: str) -> None:
-    """Refuse a ``--map`` target that is not a cycle column (see :data:`COLUMNS`)."""
+    """Refuse a ``--map`` target that is not a cycle column (see :data:`COLUMNS`).
+
+    Parameters
+    ----------
+    mapping : dict of str to str
+        ``{source column: target name}``; targets compared case-insensitively with every
+        :func:`aliases` name and ``time``/``timestamp`` (ISO date-times).
+    source : str
+        Where the mapping comes from (the CLI option or file), named in the error.
+
+    Raises
+    ------
+    InputError
+        A target that is no cycle column.
+    """
     valid = {a.lower() for key in COLUMNS for a in aliases(key)} | set(TIME_COLUMNS)
     for src, dst in mapping.items():
         if dst.lower() not in valid:

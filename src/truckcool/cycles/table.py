@@ -185,7 +185,26 @@ def pick_column(table: Table, aliases: tuple[str, ...], what: str) -> np.ndarray
 
 def pick_columns(table: Table, names: tuple[str, ...]) -> tuple[np.ndarray, ...]:
     """The columns ``names`` (exact names, case-insensitive); every missing one named in one
-    message."""
+    message.
+
+    Parameters
+    ----------
+    table : Table
+        The table read by :func:`read_table`.
+    names : tuple of str
+        The column names wanted.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The columns, in the order of ``names``.
+
+    Raises
+    ------
+    InputError
+        Missing columns (all named at once, with the header found), or two header names
+        equal but for case.
+    """
     lower = {h.lower() for h in table.header}
     missing = [n for n in names if n.lower() not in lower]
     if missing:

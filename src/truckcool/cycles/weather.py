@@ -66,6 +66,12 @@ def read_weather(path: str | Path, dialect: Dialect | None = None) -> AmbientPro
     dialect : truckcool.tabular.Dialect, optional
         Separator, decimal mark, encoding (else detected).
 
+    Returns
+    -------
+    AmbientProfile
+        The ambient, degC, over the time axis (``t``, s) or the distance axis (``s``, m) of
+        the file, with the file as its source.
+
     Raises
     ------
     InputError
