@@ -231,6 +231,12 @@ def compile_notice(callback: Callable[[str], None]) -> Iterator[None]:
     callback : callable
         Gets the CasADi function's name; called in the compiling thread, before the compiler
         runs (a library another process is compiling, or one already cached, calls nothing).
+
+    Yields
+    ------
+    None
+        Inside the block the callback is registered; it is removed on leaving it (also on
+        an exception).
     """
     with _state_lock:
         _compile_listeners.append(callback)

@@ -76,11 +76,12 @@ def validate(campaign: Campaign, params: CircuitParams, split_index: int, *, x0=
     params : CircuitParams
         The model's parameters.
     split_index : int
-        First sample of the validation window.
+        First sample of the validation window (both windows need at least two samples).
     x0 : array_like, optional
         Initial state, degC.
-    offsets_c : array_like, optional
-        Sensor offsets [T_cl1, T_M, T_oil], K.
+    offsets_k : array_like, optional
+        Estimated sensor offsets [T_cl1, T_M, T_oil], K, added to the simulated
+        temperatures (default: none).
 
     Returns
     -------
