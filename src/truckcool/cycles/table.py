@@ -74,6 +74,12 @@ def read_table(path: str | Path, dialect: Dialect | None = None,
     A ``time``/``timestamp`` column of ISO 8601 date-times is read as ``t_s`` (seconds from the
     first row).
 
+    Returns
+    -------
+    Table
+        The header, every column as floats by its header name, the file line of each data
+        row and of the header, and the dialect hint for later errors.
+
     Raises
     ------
     InputError
