@@ -41,11 +41,15 @@ def parts() -> dict[str, list[str]]:
 
 
 def page(name: str, modules: list[str]) -> str:
+    exported = set(getattr(__import__(name, fromlist=["_"]), "__all__", ()))
     lines = [f"``{name}``", "=" * (len(name) + 4), "", f".. automodule:: {name}",
              "   :members:", ""]
     for mod in modules:
         lines += [f"``{mod}``", "-" * (len(mod) + 4), "", f".. automodule:: {mod}",
-                  "   :members:", ""]
+                  "   :members:"]
+        # a module named like a function its package exports (estimation.observability):
+        # the package's entry is the one cross-references resolve to
+        lines += ["   :no-index:", ""] if mod.rsplit(".", 1)[1] in exported else [""]
     return "\n".join(lines).rstrip("\n") + "\n"
 
 

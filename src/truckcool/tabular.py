@@ -217,9 +217,9 @@ def missing_message(missing: Sequence[str], found: Iterable[str], what: str = "c
     Parameters
     ----------
     missing : sequence of str
-        The missing names, joined with ``; ``.
+        The missing names, joined with semicolons.
     found : iterable
-        The names that are there, joined with ``, `` (``-`` when none).
+        The names that are there, joined with commas (a dash when none).
     what : str
         The word for one item (``column``); an ``s`` is added for more than one.
 

@@ -42,8 +42,7 @@ class Cycle:
     source: str = ""
     notes: dict = field(default_factory=dict)
     lines: np.ndarray | None = None  # file line of each row (for error messages), if read
-    t_amb_c: np.ndarray | None = None
-    """Ambient temperature of each row, degC (a ``t_amb_c`` column), None: not given."""
+    t_amb_c: np.ndarray | None = None  # ambient of each row, degC (a t_amb_c column)
 
     def where(self, row: int) -> dict:
         """``path``/``line`` keywords of :class:`~truckcool.errors.InputError` for a row."""
