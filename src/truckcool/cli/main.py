@@ -41,6 +41,9 @@ def _register() -> None:
     from truckcool.cli import report_cmd
 
     cli.add_command(report_cmd.report)
+    from truckcool.cli import optimum_cmd
+
+    cli.add_command(optimum_cmd.optimum)
 
 
 def main(argv: list[str] | None = None) -> int:

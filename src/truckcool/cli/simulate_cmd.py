@@ -55,6 +55,15 @@ def _print_summary(summary: dict, out: Path, html: bool = True) -> None:
                      f"{summary['nmpc_solve_ms_p50']:.3f} / {summary['nmpc_solve_ms_p99']:.3f} / "
                      f"{summary['nmpc_solve_ms_max']:.3f} ms"))
         rows.append(("NMPC fallbacks", f"{summary['nmpc_fallbacks']} of {summary['nmpc_steps']}"))
+    if "j_total" in summary:
+        rows.append(("J (Eq. 35): total = temperature + energy",
+                     f"{summary['j_total']:.1f} = {summary['j_temp']:.1f} + "
+                     f"{summary['j_energy']:.1f}"))
+    if "optimum_status" in summary:
+        rows.append(("optimum: IPOPT status, iterations, solve time",
+                     f"{summary['optimum_status']}, {summary['optimum_iterations']}, "
+                     f"{summary['optimum_solve_s']:.2f} s"))
+        rows.append(("optimum: replay vs predicted states", f"{summary['optimum_replay_err_k']:.1e} K"))
     if summary.get("estimator"):
         rows.append(("estimator", f"{summary['estimator']} on {', '.join(summary['est_sensors'])}"
                                   f" (noise {summary['est_sensor_noise_k']:g} K)"))
@@ -101,8 +110,9 @@ def _forecast_table(kind: str | None, error: float | None) -> dict | None:
 @click.option("--ambient", "ambient_c", type=float, default=40.0, show_default=True,
               help="Ambient temperature, degC.")
 @click.option("--controller", type=click.Choice(CONTROLLER_KINDS), default="nmpc",
-              show_default=True, help="Rule-based (Table 10), PI (Table 11) or NMPC "
-              "(Eqs. 35-36; its solver is compiled on first use, ~20 s, then cached).")
+              show_default=True, help="Rule-based (Table 10), PI (Table 11), NMPC "
+              "(Eqs. 35-36; its solver is compiled on first use, ~20 s, then cached) or the "
+              "whole-cycle optimum (see 'truckcool optimum').")
 @click.option("--config", "config", type=click.Path(dir_okay=False, path_type=Path),
               help="Run configuration TOML ([circuit], [actuators], [controller_circuit], "
                    "[nmpc], [simulation], [estimator]).")

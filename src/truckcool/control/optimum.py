@@ -399,3 +399,84 @@ def solve_optimum(problem: OptimumProblem, w0: np.ndarray, *, tol: float = 1e-8,
     moves_w, states = problem.unpack(np.asarray(sol["x"]).ravel())
     return OptimumSolution(problem.to_rpm(moves_w), states, float(sol["f"]), status,
                            int(stats.get("iter_count", 0)), time.perf_counter() - t0)
+
+
+WARM_STARTS: tuple[str, ...] = ("pi", "rb", "nmpc")
+"""Closed-loop runs the optimum may start from: their 10 s commands, states simulated."""
+
+
+class OptimumController(Controller):
+    """The whole-cycle optimum replayed through the simulator: an open-loop controller.
+
+    It returns the planned move of each ``T_s`` sample whatever it measures, and records how
+    far the simulated state is from the state the OCP predicted there
+    (``optimum_replay_err_k``: the replay check). Build it with :func:`plan_optimum`.
+
+    Parameters
+    ----------
+    solution : OptimumSolution
+        The solved OCP (moves and predicted states on the ``T_s`` grid).
+    ts_s : float
+        The sample time of the plan, s.
+    """
+
+    name = "optimum"
+
+    def __init__(self, solution: OptimumSolution, ts_s: float):
+        self.solution = solution
+        self.sample_time_s = float(ts_s)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the plan's first move; forget the replay errors."""
+        self._replay_err_k = 0.0
+
+    def step(self, meas: Measurement) -> Command:
+        """The planned move of this sample (rpm)."""
+        k = int(round(meas.t_s / self.sample_time_s))
+        sol = self.solution
+        if k >= len(sol.moves_rpm):
+            raise IndexError(f"the plan has {len(sol.moves_rpm)} moves, sample {k} asked for")
+        err = float(np.max(np.abs(np.asarray(meas.x, float) - sol.states_c[k])))
+        self._replay_err_k = max(self._replay_err_k, err)
+        n_fan, n_pump = sol.moves_rpm[k]
+        return Command(float(n_fan), float(n_pump))
+
+    def diagnostics(self) -> dict[str, Any]:
+        """The solve's status, iterations and time, and the replay error (K)."""
+        return {**self.solution.summary(), "optimum_replay_err_k": self._replay_err_k}
+
+
+def plan_optimum(d: np.ndarray, x0_c, nmpc: NMPCConfig, params: Params, *,
+                 guess_moves_rpm: np.ndarray | None = None, tol: float = 1e-8,
+                 max_iter: int = 500) -> OptimumController:
+    """Solve the whole-cycle OCP of a run and return its replaying controller.
+
+    Parameters
+    ----------
+    d, x0_c, nmpc, params
+        As :class:`OptimumProblem`.
+    guess_moves_rpm : numpy.ndarray, shape (N, 2), optional
+        The start point's moves (e.g. a closed-loop run's 10 s commands); the states are
+        simulated from them. Default: both actuators at the middle of their ranges.
+    tol, max_iter
+        IPOPT's tolerance and iteration limit.
+
+    Raises
+    ------
+    SolveError
+        The solve did not converge.
+    """
+    problem = OptimumProblem(d, x0_c, nmpc, params)
+    if guess_moves_rpm is None:
+        guess_moves_rpm = np.tile(problem.ocp.lb_rpm + 0.5 * problem.ocp.range_rpm,
+                                  (problem.n, 1))
+    w0 = problem.guess_from_moves(guess_moves_rpm)
+    return OptimumController(solve_optimum(problem, w0, tol=tol, max_iter=max_iter), nmpc.ts_s)
+
+
+def sampled_moves(commands_rpm: np.ndarray, ts_s: float) -> np.ndarray:
+    """The commands (n, 2) of a 1 Hz run at the ``T_s`` samples (0, T_s, 2 T_s, ...)."""
+    step = int(round(ts_s))
+    n_int = len(commands_rpm) - 1
+    return np.asarray(commands_rpm, float)[np.arange(0, max(n_int, 1), step)]

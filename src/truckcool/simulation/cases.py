@@ -32,14 +32,22 @@ __all__ = ["CONTROLLER_KINDS", "CaseResult", "RunConfig", "SimulationSettings",
            "load_run_config", "make_controller", "run_case", "with_forecast"]
 
 
-def make_controller(kind: str, config: RunConfig | None = None) -> Controller:
+def make_controller(kind: str, config: RunConfig | None = None, *,
+                    disturbances: pd.DataFrame | None = None) -> Controller:
     """The controller named ``kind`` (one of :data:`CONTROLLER_KINDS`) set up from ``config``.
 
     Every controller takes its settings from its own table (``[rule_based]``, ``[pi]``,
     ``[nmpc]``) and its limits and rated speeds from ``[actuators]``, the one owner of the
     actuator ranges; the NMPC predicts with the controller's model (``[controller_circuit]``).
+    ``"optimum"`` solves the whole-cycle OCP of ``disturbances`` (the run's 1 Hz series, which
+    it needs) with the plant's model and returns the controller that replays it
+    (:func:`optimum_controller`).
     """
     config = config or RunConfig()
+    if kind == "optimum":
+        if disturbances is None:
+            raise ValueError("the optimum needs the run's disturbances")
+        return optimum_controller(disturbances, config)
     if kind == "rb":
         return RuleBasedController(config.rule_based, config.actuators)
     if kind == "pi":
@@ -53,6 +61,33 @@ def make_controller(kind: str, config: RunConfig | None = None) -> Controller:
 
         return NMPCController(config.nmpc, config.controller_params)
     raise InputError(f"unknown controller '{kind}'; choose one of {', '.join(CONTROLLER_KINDS)}")
+
+
+def optimum_controller(disturbances: pd.DataFrame, config: RunConfig) -> Controller:
+    """The whole-cycle optimum of a run, solved and ready to replay.
+
+    The start point is a closed-loop run of ``[optimum] warm_start`` on the same disturbances
+    and initial state (its 10 s commands; states simulated from them), or mid-range moves.
+    The problem is ``[nmpc]``'s (weights, reference, T_s, rate limits) on the plant's model.
+
+    Raises
+    ------
+    truckcool.control.nmpc.solvers.SolveError
+        IPOPT did not converge: an unconverged solve is an error, never a result.
+    """
+    from truckcool.control.optimum import plan_optimum, sampled_moves
+    from truckcool.simulation.loop import disturbance_matrix, initial_state
+
+    settings = config.optimum
+    x0 = initial_state(disturbances, config.simulation.initial_state_c)
+    guess = None
+    if settings.warm_start != "middle":
+        warm = simulate(make_controller(settings.warm_start, config), disturbances,
+                        params=config.params, x0=x0)
+        guess = sampled_moves(warm.inputs[:, 5:7], config.nmpc.ts_s)
+    return plan_optimum(disturbance_matrix(disturbances), x0, config.nmpc, config.params,
+                        guess_moves_rpm=guess, tol=settings.ipopt_tol,
+                        max_iter=settings.ipopt_max_iter)
 
 
 @dataclass
@@ -92,7 +127,9 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         A named cycle (``selv-like``, ``vecto-long-haul``, ...) or a path to a cycle file.
     ambient_c : float
         Constant ambient temperature, degC, within :data:`truckcool.params.AMBIENT_RANGE_C`.
-    controller : {"rb", "pi", "pi-tuned", "nmpc"}
+    controller : {"rb", "pi", "pi-tuned", "nmpc", "optimum"}
+        ``"optimum"``: the whole-cycle optimum (solved first, then replayed; the cycle's
+        forecast and an estimator do not change it).
     cycles_dir : path, optional
         Folder of the VECTO cycles (else ``TRUCKCOOL_CYCLES_DIR``).
     nmpc : dict, optional
@@ -138,7 +175,7 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
     elif params_file is not None or nmpc:
         raise ValueError("give either config or params_file/nmpc, not both")
     config = with_forecast(config, forecast)
-    ctrl = make_controller(controller, config)
+    ctrl = make_controller(controller, config) if controller != "optimum" else None
     est = make_estimator(estimator, config.controller_params, sensor_noise_k=sensor_noise_k,
                          settings=config.estimator)
     if disturbances is None:
@@ -164,6 +201,8 @@ def run_case(cycle: str, ambient_c: float, controller: str, *, cycles_dir=None,
         dist = dist[dist["t_s"] <= duration_s].reset_index(drop=True)
         dist.attrs.update(attrs)
     t_dist = time.perf_counter() - t0
+    if ctrl is None:  # the optimum is solved for this run's disturbances
+        ctrl = make_controller(controller, config, disturbances=dist)
     result = simulate(ctrl, dist, params=config.params, x0=config.simulation.initial_state_c,
                       progress=progress, estimator=est, seed=seed,
                       forecast=make_forecast(config.forecast, vehicle_params=config.vehicle))

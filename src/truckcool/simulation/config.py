@@ -27,6 +27,7 @@ from typing import Any
 from pydantic import Field, field_validator
 
 from truckcool.control.nmpc.config import NMPCConfig
+from truckcool.control.optimum_config import OptimumSettings
 from truckcool.control.pi import PISettings
 from truckcool.control.rule_based import RuleBasedSettings
 from truckcool.control.tuned_pi import TunedPISettings
@@ -82,6 +83,8 @@ SECTIONS: dict[str, Section] = {
     "controller_circuit": Section(CircuitParams, "the controller's own model (NMPC prediction, "
                                                  "EKF), keys that differ from [circuit]"),
     "nmpc": Section(NMPCConfig, "the NMPC's problem and solver settings (paper Tables 8-9)"),
+    "optimum": Section(OptimumSettings, "how the whole-cycle optimum is solved (the problem "
+                                        "is [nmpc]'s)"),
     "pi": Section(PISettings, "the PI controller's gains, setpoint and limits (paper Table 11)"),
     "pi_tuned": Section(TunedPISettings, "the model-tuned PI (pi-tuned): operating point and "
                                          "SIMC closed-loop time constant"),
@@ -95,9 +98,10 @@ SECTIONS: dict[str, Section] = {
 }
 """Every table of a run configuration, in the order ``truckcool params --toml`` writes them."""
 
-CONTROLLER_KINDS: tuple[str, ...] = ("rb", "pi", "pi-tuned", "nmpc")
+CONTROLLER_KINDS: tuple[str, ...] = ("rb", "pi", "pi-tuned", "nmpc", "optimum")
 """Every controller a run can name: rule-based (Table 10), the paper's PI (Table 11), the PI
-tuned from the model (:mod:`truckcool.control.tuned_pi`) and the NMPC (Eqs. 35-36)."""
+tuned from the model (:mod:`truckcool.control.tuned_pi`), the NMPC (Eqs. 35-36) and the
+whole-cycle optimum (:mod:`truckcool.control.optimum`, open loop, the cycle known)."""
 
 OverrideValue = bool | int | float | str | tuple[float, ...]
 
@@ -108,7 +112,7 @@ class RunConfig:
 
     Attributes
     ----------
-    circuit, actuators, controller_circuit, nmpc, pi, pi_tuned, rule_based, simulation, forecast,
+    circuit, actuators, controller_circuit, nmpc, optimum, pi, pi_tuned, rule_based, simulation, forecast,
     estimator, vehicle
         The validated tables; ``controller_circuit`` is complete (plant values where the file
         sets none).
@@ -120,6 +124,7 @@ class RunConfig:
     actuators: ActuatorParams = field(default_factory=ActuatorParams)
     controller_circuit: CircuitParams = field(default_factory=CircuitParams)
     nmpc: NMPCConfig = field(default_factory=NMPCConfig)
+    optimum: OptimumSettings = field(default_factory=OptimumSettings)
     pi: PISettings = field(default_factory=PISettings)
     pi_tuned: TunedPISettings = field(default_factory=TunedPISettings)
     rule_based: RuleBasedSettings = field(default_factory=RuleBasedSettings)
@@ -244,7 +249,8 @@ def run_config_from_dict(data: dict[str, Any], *, source: str = "<defaults>",
                                                     **data.get("controller_circuit", {})},
                                     source=source, section="controller_circuit")
     return RunConfig(circuit=circuit, actuators=table("actuators"),
-                     controller_circuit=ctrl_circuit, nmpc=table("nmpc"), pi=table("pi"),
+                     controller_circuit=ctrl_circuit, nmpc=table("nmpc"), optimum=table("optimum"),
+                     pi=table("pi"),
                      pi_tuned=table("pi_tuned"),
                      rule_based=table("rule_based"), simulation=table("simulation"),
                      forecast=table("forecast"),
