@@ -1,0 +1,108 @@
+"""The whole-cycle optimum: converged, replayed exactly, a lower bound of every controller's J."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from truckcool.control.nmpc.solvers import SolveError
+from truckcool.control.optimum import OptimumProblem, plan_optimum
+from truckcool.simulation import run_case
+from truckcool.simulation.config import load_run_config
+from truckcool.simulation.loop import disturbance_matrix, initial_state
+
+CYCLE, AMBIENT_C = "vecto-long-haul", 35.0
+DURATION_S = 905.0  # 904 one-second intervals: 91 stages, the last one 4 s long
+
+
+@pytest.fixture(scope="module")
+def short_runs(vecto_dir):
+    """The optimum and the three feedback controllers on the first 15 min of Long Haul."""
+    kw = {"cycles_dir": vecto_dir, "duration_s": DURATION_S}
+    return {k: run_case(CYCLE, AMBIENT_C, k, **kw) for k in ("optimum", "nmpc", "pi", "rb")}
+
+
+def test_replay_matches_the_prediction_and_its_cost(short_runs):
+    opt = short_runs["optimum"]
+    s = opt.summary
+    assert s["optimum_status"] == "Solve_Succeeded" and s["optimum_iterations"] > 0
+    # the simulator's states at every 10 s sample are the OCP's predicted ones
+    assert 0 < s["optimum_replay_err_k"] < 1e-5  # 0 would mean nothing was compared
+    # J of the replay (control.cost, as for every run) is the OCP's optimal value
+    assert s["j_total"] == pytest.approx(s["optimum_j_predicted"], rel=1e-7)
+    assert s["j_total"] == pytest.approx(s["j_temp"] + s["j_energy"])
+
+
+def test_optimum_is_a_lower_bound_of_every_controller(short_runs):
+    j_opt = short_runs["optimum"].summary["j_total"]
+    for kind in ("nmpc", "pi", "rb"):
+        assert j_opt < short_runs[kind].summary["j_total"], kind
+
+
+def test_moves_respect_boxes_and_rate_limits(short_runs):
+    cfg = load_run_config()
+    res = short_runs["optimum"].result
+    moves = res.inputs[:-1:10, 5:7]
+    lb, ub = cfg.actuators.lb_rpm, cfg.actuators.ub_rpm
+    assert np.all(moves >= lb - 1e-6) and np.all(moves <= ub + 1e-6)
+    rate = np.array([cfg.nmpc.d_fan_max_rpm, cfg.nmpc.d_pump_max_rpm])
+    steps = np.abs(np.diff(np.vstack([lb, moves]), axis=0))  # the first from the initial command
+    assert np.all(steps <= rate * (1 + 1e-6))
+
+
+def _problem(vecto_dir, duration_s, **nmpc):
+    from truckcool.cycles import load_cycle
+    from truckcool.vehicle import build_disturbances
+
+    cfg = load_run_config(nmpc_overrides=nmpc or None)
+    dist = build_disturbances(load_cycle(CYCLE, vecto_dir), AMBIENT_C, vehicle_params=cfg.vehicle)
+    dist = dist[dist["t_s"] <= duration_s].reset_index(drop=True)
+    return disturbance_matrix(dist), initial_state(dist), cfg
+
+
+def test_restart_from_another_guess_reaches_the_same_optimum(vecto_dir):
+    d, x0, cfg = _problem(vecto_dir, 600)
+    n = OptimumProblem(d, x0, cfg.nmpc, cfg.params).n
+    lb, ub = cfg.actuators.lb_rpm, cfg.actuators.ub_rpm
+    rng = np.random.default_rng(7)
+    guesses = [None, np.tile(ub, (n, 1)), lb + rng.uniform(size=(n, 2)) * (ub - lb)]
+    j = [plan_optimum(d, x0, cfg.nmpc, cfg.params, guess_moves_rpm=g).solution.j_total
+         for g in guesses]
+    assert max(j) - min(j) <= 1e-4 * min(j), j
+
+
+def test_unconverged_solve_is_an_error(vecto_dir):
+    cfg = load_run_config(overrides=[("optimum.ipopt_max_iter", 2)])
+    with pytest.raises(SolveError, match="did not converge"):
+        run_case(CYCLE, AMBIENT_C, "optimum", cycles_dir=vecto_dir, duration_s=300, config=cfg)
+
+
+def test_a_lower_reference_costs_more_and_runs_cooler(vecto_dir):
+    d, x0, cfg = _problem(vecto_dir, 900)
+    hot = load_run_config(nmpc_overrides={"t_ref_c": 47.0})
+    sol = [plan_optimum(d, x0, c.nmpc, c.params).solution for c in (cfg, hot)]
+    # a lower reference penalises every trajectory more: the optimum costs more, and it
+    # runs cooler, so it uses more energy
+    assert sol[1].j_total > sol[0].j_total
+    assert np.max(sol[1].states_c[:, 3]) < np.max(sol[0].states_c[:, 3])
+
+
+def test_cli_optimum_writes_the_simulate_files(tmp_path, vecto_dir, capsys):
+    from truckcool.cli.main import main
+
+    out = tmp_path / "opt"
+    assert main(["optimum", "--cycle", CYCLE, "--ambient", "35", "--duration", "200",
+                 "--cycles-dir", str(vecto_dir), "--out", str(out), "--no-html", "--json"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["controller"] == "optimum"
+    assert {"j_total", "j_temp", "j_energy", "optimum_status", "optimum_iterations",
+            "optimum_solve_s"} <= set(summary)
+    assert (out / "timeseries.parquet").is_file()
+    capsys.readouterr()
+    assert main(["optimum", "--cycle", CYCLE, "--ambient", "95", "--duration", "200",
+                 "--cycles-dir", str(vecto_dir), "--out", str(tmp_path / "bad")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error:") and err.count("\n") == 1
+    assert not (tmp_path / "bad").exists()
