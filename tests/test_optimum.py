@@ -106,3 +106,36 @@ def test_cli_optimum_writes_the_simulate_files(tmp_path, vecto_dir, capsys):
     err = capsys.readouterr().err
     assert err.startswith("error:") and err.count("\n") == 1
     assert not (tmp_path / "bad").exists()
+
+
+def _row(controller, j, **extra):
+    base = {"status": "ok", "cycle": CYCLE, "ambient_c": AMBIENT_C, "controller": controller,
+            "label": controller, "e_cs_kwh_per_km": 0.01, "t_cl1_mean_c": 45.0,
+            "t_cl1_max_c": 48.0, "j_total": j, "energy_kwh": 1.0, "wall_s": 1.0}
+    return {**base, **extra}
+
+
+def test_tables_get_j_and_the_gap_to_the_optimum_only_when_it_ran():
+    import pandas as pd
+
+    from truckcool.report.tables import energy_table, horizons_markdown
+
+    rows = [_row("nmpc", 105.0), _row("pi", 120.0), _row("optimum", 100.0)]
+    with_opt = energy_table(pd.DataFrame(rows), CYCLE, [AMBIENT_C], ["nmpc", "pi", "optimum"])
+    assert "gap to optimum (%)" in with_opt
+    nmpc_line = next(ln for ln in with_opt.splitlines() if "| NMPC |" in ln)
+    assert "| 105 | 5.00 |" in nmpc_line
+    pi_line = next(ln for ln in with_opt.splitlines() if "| PI (paper) |" in ln)
+    assert "| 120 | 20.00 |" in pi_line
+    without = energy_table(pd.DataFrame(rows[:2]), CYCLE, [AMBIENT_C], ["nmpc", "pi"])
+    assert "gap to optimum" not in without
+    # Table 6: the optimum is the reference row; another T_s sums J on another grid
+    hz = [_row("nmpc", 103.0, label="T3", nmpc_ts_s=10.0, nmpc_prediction_horizon=12,
+               nmpc_control_horizon=6),
+          _row("nmpc", 90.0, label="T1", nmpc_ts_s=5.0, nmpc_prediction_horizon=12,
+               nmpc_control_horizon=6),
+          _row("optimum", 100.0, label="optimum")]
+    text = horizons_markdown(pd.DataFrame(hz))
+    assert "| 103 | 3.00 |" in next(ln for ln in text.splitlines() if ln.startswith("| T3 "))
+    assert "other T_s" in next(ln for ln in text.splitlines() if ln.startswith("| T1 "))
+    assert any(ln.startswith("| optimum ") for ln in text.splitlines())

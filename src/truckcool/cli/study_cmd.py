@@ -153,7 +153,8 @@ def _run(kind: str, scenarios, opts: dict, manifest_extra: dict | None = None) -
               help="Ambient temperatures, degC [default: 30,35,40].")
 @click.option("--controllers", multiple=True, metavar="NAMES",
               help=f"Controllers among {', '.join(CONTROLLERS)} [default: nmpc, pi, rb, the "
-                   "paper's, in this order].")
+                   "paper's, in this order]; with optimum every table gets J and the gap to "
+                   "the whole-cycle optimum.")
 @_execution_options
 def compare(cycles, ambients, controllers, **opts):
     """The paper's comparison matrix: cycles x ambients x controllers (Tables 12-17, Figs. 12-14).
@@ -184,8 +185,10 @@ _ambient_option = click.option("--ambient", "ambient_c", type=float, default=STU
 @_ambient_option
 @click.option("--only", "only", multiple=True, metavar="TESTS",
               help="Run only these Table 6 tests, comma-separated (e.g. T1,T3) [default: all].")
+@click.option("--optimum/--no-optimum", default=True, show_default=True,
+              help="Also solve the whole-cycle optimum: the reference row (J, gap to it).")
 @_execution_options
-def horizons(cycle, ambient_c, only, **opts):
+def horizons(cycle, ambient_c, only, optimum, **opts):
     """Table 6 / Fig. 11: the five (Ts, p, c) NMPC configurations; E_CS and wall time."""
     names = _split(only)
     known = [h.test for h in TABLE6_CONFIGS]
@@ -193,8 +196,8 @@ def horizons(cycle, ambient_c, only, **opts):
     if bad:
         raise InputError(f"--only {bad[0]!r}: not a Table 6 test; valid: {', '.join(known)}")
     configs = [h for h in TABLE6_CONFIGS if not names or h.test in names]
-    _run("horizons", horizon_scenarios(cycle, ambient_c, configs, duration_s=opts["duration_s"]),
-         opts)
+    _run("horizons", horizon_scenarios(cycle, ambient_c, configs, duration_s=opts["duration_s"],
+                                       optimum=optimum), opts)
 
 
 @study.command(short_help="Table 7: T_cl1, E_CS, e_CS per (K1, K2).")

@@ -78,11 +78,15 @@ def interval_functions(ts_steps: int) -> dict[str, ca.Function]:
     x_next = step_1s.mapaccum("opt_roll", ts_steps)(
         x, ca.vertcat(d, ca.repmat(n_rpm, 1, ts_steps)), p)[:, -1]
     z = ca.vertcat(x, u)
+    h_zu = ca.jacobian(ca.gradient(ca.dot(lam, x_next), z), u)  # (7, 2)
     fns = {
         "phi": ca.Function("opt_phi", [x, d, u, p, q], [x_next]),
         "jac": ca.Function("opt_phi_jac", [x, d, u, p, q], [ca.densify(ca.jacobian(x_next, z))]),
         "hess": ca.Function("opt_phi_hess", [x, d, u, p, q, lam],
                             [ca.densify(ca.hessian(ca.dot(lam, x_next), z)[0])]),
+        # without the state-state block: the columns along u only (two directions, not seven)
+        "hess_u": ca.Function("opt_phi_hess_u", [x, d, u, p, q, lam], [ca.densify(ca.blockcat(
+            [[ca.MX.zeros(N_X, N_X), h_zu[:N_X, :]], [h_zu[:N_X, :].T, h_zu[N_X:, :]]]))]),
         "stage": _stage_function(),
     }
     return {k: _compiled_fd(f) for k, f in fns.items()}
@@ -138,6 +142,9 @@ class OptimumSolution:
     iterations : int
     solve_s : float
         Wall time of the solve (set-up and IPOPT), s.
+    timings_s : dict
+        ``setup_s`` (NLP build) and IPOPT's wall times by function (``nlp_hess_l``,
+        ``nlp_jac_g``, ..., ``total``), s.
     """
 
     moves_rpm: np.ndarray
@@ -146,6 +153,7 @@ class OptimumSolution:
     status: str
     iterations: int
     solve_s: float
+    timings_s: dict[str, float]
 
     def summary(self) -> dict[str, Any]:
         """The solve's figures under the run summary's ``optimum_*`` keys."""
@@ -169,7 +177,11 @@ class OptimumProblem:
         The plant's circuit and the actuators.
     """
 
-    def __init__(self, d: np.ndarray, x0_c, nmpc: NMPCConfig, params: Params):
+    def __init__(self, d: np.ndarray, x0_c, nmpc: NMPCConfig, params: Params,
+                 hessian: str = "exact"):
+        if hessian not in ("exact", "no-state-curvature", "gauss-newton"):
+            raise ValueError(f"hessian must be 'exact' or 'no-state-curvature', got {hessian!r}")
+        self.hessian = hessian
         self.d = np.asarray(d, float)
         self.x0 = np.asarray(x0_c, float).reshape(N_X)
         self.nmpc, self.params = nmpc, params
@@ -305,9 +317,10 @@ class OptimumProblem:
         lam_f = ca.MX.sym("lam_f")
         lam_g = ca.MX.sym("lam_g", g.numel())
         blocks = lam_f * stage_h  # (7, 7 N)
-        if dyn:
+        if dyn and self.hessian != "gauss-newton":
             lam_dyn = ca.reshape(lam_g[:n_dyn], N_X, n - 1)
-            h_dyn = self.fns["hess"].map(n - 1, "serial")(*dyn[1], lam_dyn)
+            h_fn = self.fns["hess" if self.hessian == "exact" else "hess_u"]
+            h_dyn = h_fn.map(n - 1, "serial")(*dyn[1], lam_dyn)
             blocks = blocks - ca.horzcat(h_dyn, ca.MX.zeros(N_Z, N_Z))
         rows, cols, src = [], [], []
         for k in range(n):
@@ -385,6 +398,7 @@ def solve_optimum(problem: OptimumProblem, w0: np.ndarray, *, tol: float = 1e-8,
             "print_time": False, "error_on_fail": False, "calc_lam_p": False,
             "calc_lam_x": False, **fns}
     solver = ca.nlpsol("optimum", "ipopt", nlp, opts)
+    t_setup = time.perf_counter() - t0
     lbw, ubw = problem.bounds()
     lbg, ubg = problem.constraint_bounds()
     try:
@@ -397,8 +411,11 @@ def solve_optimum(problem: OptimumProblem, w0: np.ndarray, *, tol: float = 1e-8,
         raise SolveError(f"the whole-cycle optimum did not converge: IPOPT {status} after "
                          f"{stats.get('iter_count', '?')} iterations")
     moves_w, states = problem.unpack(np.asarray(sol["x"]).ravel())
+    timings = {k.removeprefix("t_wall_"): float(v) for k, v in stats.items()
+               if k.startswith("t_wall_")}
     return OptimumSolution(problem.to_rpm(moves_w), states, float(sol["f"]), status,
-                           int(stats.get("iter_count", 0)), time.perf_counter() - t0)
+                           int(stats.get("iter_count", 0)), time.perf_counter() - t0,
+                           {"setup_s": t_setup, **timings})
 
 
 WARM_STARTS: tuple[str, ...] = ("pi", "rb", "nmpc")

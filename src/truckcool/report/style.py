@@ -38,6 +38,7 @@ _STYLES = {
     "pi": LineStyle("PI (paper)", "#ff7f0e", "--", "dash", 1.8, 3),
     "pi-tuned": LineStyle("PI (tuned)", "#9467bd", ":", "dot", 2.0, 3),
     "rb": LineStyle("RB", "#2ca02c", "-.", "dashdot", 1.6, 3),
+    "optimum": LineStyle("Optimum", "#000000", ":", "dot", 1.4, 4),
 }
 
 CONTROLLER_STYLE = {k: (s.name, s.color) for k, s in _STYLES.items()}

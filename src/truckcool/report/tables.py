@@ -104,16 +104,42 @@ def _truncation_note(df: pd.DataFrame) -> str:
             "values are for whole cycles and are shown for orientation only.\n")
 
 
+def has_optimum(df: pd.DataFrame) -> bool:
+    """Whether the study ran the whole-cycle optimum (then its tables get J and gap columns)."""
+    return "controller" in df and bool((df["controller"] == "optimum").any())
+
+
+def gap_pct(row: dict[str, Any] | None, optimum: dict[str, Any] | None) -> str:
+    """``100 (J - J_opt) / J_opt`` of a run against the optimum of its scenario, or ``-``."""
+    if not (_ok(row) and _ok(optimum)):
+        return "-"
+    j, j_opt = _num(row.get("j_total")), _num(optimum.get("j_total"))
+    if j is None or not j_opt:
+        return "-"
+    return fmt(100.0 * (j - j_opt) / j_opt)
+
+
+def _j_cells(row: dict[str, Any] | None, optimum: dict[str, Any] | None) -> list[str]:
+    """The J and gap-to-optimum cells of a row."""
+    return [fmt(row.get("j_total"), 0) if _ok(row) else "-", gap_pct(row, optimum)]
+
+
+J_HEADERS = ["J (Eq. 35)", "gap to optimum (%)"]
+
+
 def energy_table(df: pd.DataFrame, cycle: str, ambients_c: Sequence[float],
                  controllers: Sequence[str]) -> str:
-    """Tables 12/14/16: e_CS, reduction of NMPC against each baseline, mean/max T_cl1."""
+    """Tables 12/14/16: e_CS, reduction of NMPC against each baseline, mean/max T_cl1; with
+    the optimum in the study, J and the gap to the optimum of the same cycle and ambient."""
     ref = paper.ENERGY_TABLES.get(cycle, {})
+    with_j = has_optimum(df)
     headers = ["T_amb (degC)", "Controller", "e_CS (kWh/km)", "NMPC red. (%)",
-               "mean T_cl1 (degC)", "max T_cl1 (degC)", "paper e_CS", "paper red. (%)",
-               "paper mean/max T_cl1"]
+               "mean T_cl1 (degC)", "max T_cl1 (degC)", *(J_HEADERS if with_j else []),
+               "paper e_CS", "paper red. (%)", "paper mean/max T_cl1"]
     rows = []
     for amb in ambients_c:
         nmpc = _lookup(df, cycle=cycle, ambient_c=amb, controller="nmpc")
+        opt = _lookup(df, cycle=cycle, ambient_c=amb, controller="optimum")
         for ctrl in controllers:
             r = _lookup(df, cycle=cycle, ambient_c=amb, controller=ctrl)
             p = ref.get((amb, ctrl))
@@ -126,11 +152,13 @@ def energy_table(df: pd.DataFrame, cycle: str, ambients_c: Sequence[float],
                     f"{p.t_cl1_mean_c:.2f} / {p.t_cl1_max_c:.2f}"] if p else ["-", "-", "-"]
             if not _ok(r):
                 what = "not run" if r is None else f"FAILED: {r['error']}"
-                rows.append([f"{amb:g}", _name(ctrl), what, "-", "-", "-", *pref])
+                rows.append([f"{amb:g}", _name(ctrl), what, "-", "-", "-",
+                             *(["-", "-"] if with_j else []), *pref])
                 continue
             tmax = fmt(r["t_cl1_max_c"]) + (" !" if r["t_cl1_max_c"] > T_CL1_MAX_LIMIT_C else "")
             rows.append([f"{amb:g}", _name(ctrl), fmt(r["e_cs_kwh_per_km"], 5), red,
-                         fmt(r["t_cl1_mean_c"]), tmax, *pref])
+                         fmt(r["t_cl1_mean_c"]), tmax,
+                         *(_j_cells(r, opt) if with_j else []), *pref])
     return md_table(headers, rows)
 
 
@@ -176,21 +204,36 @@ def compare_markdown(df: pd.DataFrame, cycles: Sequence[str], ambients_c: Sequen
 
 def horizons_markdown(df: pd.DataFrame) -> str:
     """Table 6 beside ours: E_CS and wall time per (Ts, p, c)."""
+    with_j = has_optimum(df)
     headers = ["Test", "Ts (s)", "p", "c", "t_WC (s)", "E_CS (kWh)", "e_CS (kWh/km)",
-               "solve mean / p99 (ms)", "RTF", "paper t_WC (s)", "paper E_CS (kWh)"]
+               "solve mean / p99 (ms)", "RTF", *(J_HEADERS if with_j else []),
+               "paper t_WC (s)", "paper E_CS (kWh)"]
+    opt = _lookup(df, controller="optimum")
+    opt_ts = _num(opt.get("nmpc_ts_s")) if opt else None
     rows = []
     for r in df.to_dict("records"):
         p = paper.HORIZON_TABLE.get(r["label"])
-        head = [r["label"], fmt(r.get("nmpc_ts_s"), 0), fmt(r.get("nmpc_prediction_horizon"), 0),
-                fmt(r.get("nmpc_control_horizon"), 0)]
+        if r["controller"] == "optimum":
+            head = ["optimum", fmt(r.get("nmpc_ts_s"), 0) if opt_ts else "10", "whole cycle",
+                    "whole cycle"]
+        else:
+            head = [r["label"], fmt(r.get("nmpc_ts_s"), 0),
+                    fmt(r.get("nmpc_prediction_horizon"), 0), fmt(r.get("nmpc_control_horizon"), 0)]
         pref = [f"{p.t_wc_s:g}", f"{p.e_cs_kwh:.2f}"] if p else ["-", "-"]
         if r["status"] != "ok":
-            rows.append(head + [f"FAILED: {r['error']}", "-", "-", "-", "-", *pref])
+            rows.append(head + [f"FAILED: {r['error']}", "-", "-", "-", "-",
+                                *(["-", "-"] if with_j else []), *pref])
             continue
         solve = f"{fmt(r.get('nmpc_solve_ms_mean'), 1)} / {fmt(r.get('nmpc_solve_ms_p99'), 1)}"
+        if r["controller"] == "optimum":
+            solve = f"{fmt(r.get('optimum_solve_s'), 1)} s (one solve)"
+        # J sums a stage every T_s: comparable with the optimum's only on its grid
+        same_grid = (_num(r.get("nmpc_ts_s")) or 10.0) == (opt_ts or 10.0)
+        j_cells = _j_cells(r, opt) if same_grid else [fmt(r.get("j_total"), 0), "- (other T_s)"]
         rows.append(head + [fmt(r["wall_s"], 1), fmt(r["energy_kwh"], 3),
-                            fmt(r["e_cs_kwh_per_km"], 5), solve, fmt(r.get("rtf"), 4), *pref])
-    ok = df[df["status"] == "ok"]
+                            fmt(r["e_cs_kwh_per_km"], 5), solve, fmt(r.get("rtf"), 4),
+                            *(j_cells if with_j else []), *pref])
+    ok = df[(df["status"] == "ok") & (df["controller"] != "optimum")]
     best = ("" if ok.empty else
             f"\nLowest E_CS here: {ok.loc[ok['energy_kwh'].idxmin(), 'label']}; "
             "in the paper: T3 (Ts 10 s, p 12), also the fastest.\n")
@@ -235,17 +278,24 @@ def weights_markdown(df: pd.DataFrame) -> str:
 
 def scenarios_markdown(df: pd.DataFrame, title: str) -> str:
     """Any other study (e.g. a parameter sweep built with the Python API): one row per run."""
+    with_j = has_optimum(df)
     headers = ["Scenario", "Cycle", "T_amb (degC)", "Controller", "E_CS (kWh)", "e_CS (kWh/km)",
-               "mean / max T_cl1", "max T_aux / T_M / T_oil", "limits"]
+               "mean / max T_cl1", "max T_aux / T_M / T_oil", "limits",
+               *(J_HEADERS if with_j else [])]
     rows = []
     for r in df.to_dict("records"):
         head = [r["label"] or r["scenario_id"], r["cycle"], f"{r['ambient_c']:g}",
                 _name(r["controller"])]
         if r["status"] != "ok":
-            rows.append(head + [f"FAILED: {r['error']}", "-", "-", "-", "-"])
+            rows.append(head + [f"FAILED: {r['error']}", "-", "-", "-", "-",
+                                *(["-", "-"] if with_j else [])])
             continue
+        if with_j:
+            opt = _lookup(df, cycle=r["cycle"], ambient_c=r["ambient_c"], controller="optimum")
+            j_cells = _j_cells(r, opt)
         rows.append(head + [fmt(r["energy_kwh"], 3), fmt(r["e_cs_kwh_per_km"], 5),
                             f"{fmt(r['t_cl1_mean_c'])} / {fmt(r['t_cl1_max_c'])}",
                             " / ".join(fmt(r[f"{k}_max_c"], 1) for k in ("t_aux", "t_m", "t_oil")),
-                            "held" if r["limits_ok"] else "VIOLATED"])
+                            "held" if r["limits_ok"] else "VIOLATED",
+                            *(j_cells if with_j else [])])
     return "\n".join([f"# {title}", _truncation_note(df), md_table(headers, rows)]) + "\n"

@@ -81,10 +81,15 @@ def compare_scenarios(cycles: Sequence[str] = PAPER_CYCLES,
 
 def horizon_scenarios(cycle: str = STUDY_CYCLE, ambient_c: float = STUDY_AMBIENT_C,
                       configs: Sequence[HorizonConfig] = TABLE6_CONFIGS,
-                      duration_s: float | None = None) -> list[Scenario]:
-    """One NMPC run per Table 6 configuration (K1, K2 at their Table 8 values)."""
-    return [Scenario.make(check_cycle(cycle), ambient_c, "nmpc", nmpc=h.overrides(),
+                      duration_s: float | None = None, optimum: bool = False) -> list[Scenario]:
+    """One NMPC run per Table 6 configuration (K1, K2 at their Table 8 values); with
+    ``optimum`` the whole-cycle optimum as the reference row (``J`` and its gap)."""
+    runs = [Scenario.make(check_cycle(cycle), ambient_c, "nmpc", nmpc=h.overrides(),
                           duration_s=duration_s, label=h.test) for h in configs]
+    if optimum:
+        runs.append(Scenario.make(cycle, ambient_c, "optimum", duration_s=duration_s,
+                                  label="optimum"))
+    return runs
 
 
 def weight_scenarios(cycle: str = STUDY_CYCLE, ambient_c: float = STUDY_AMBIENT_C,
