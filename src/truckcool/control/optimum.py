@@ -22,10 +22,13 @@ Transcription (direct multiple shooting on the ``T_s`` grid):
   of the run enters no stage, so the last interval has no dynamics.
 * **Constraints**: boxes, ``|u_k - u_{k-1}| <= d_max`` (linear), the first move's box.
 
-Solved by IPOPT with the exact Hessian (MUMPS); the interval's value, Jacobian and
-Lagrangian Hessian are one SX function each, compiled once (:func:`truckcool.codegen.compiled`,
-disk-cached) and mapped over the intervals, and the NLP's sparse derivatives are assembled
-from their blocks, so one iteration costs a few compiled interval evaluations per interval.
+Solved by IPOPT (MUMPS, adaptive barrier) with exact gradients and Jacobians and a Lagrangian
+Hessian that is exact or (default) leaves out the state-state block of the intervals'
+curvature, as the NMPC's SQP does. The interval's value, Jacobian and curvature are one
+function each (the 1 s step rolled with ``mapaccum``), compiled once
+(:func:`truckcool.codegen.library`, disk-cached) and mapped over the intervals; the NLP's
+sparse derivatives are assembled from their blocks, so one iteration costs a few compiled
+interval evaluations per interval and one sparse factorisation.
 :class:`OptimumController` replays the solution through the simulator like any controller.
 """
 
@@ -175,10 +178,16 @@ class OptimumProblem:
         Weights, reference, sample time and rate limits (those of the NMPC it is compared to).
     params : Params
         The plant's circuit and the actuators.
+    hessian : {"no-state-curvature", "exact"}
+        The Lagrangian Hessian given to IPOPT: exact, or (default) without the state-state
+        block of the intervals' curvature, as the NMPC's SQP (the columns along the move need
+        two directional derivatives instead of seven; on Long Haul the same optimum to 1e-9
+        in 19 iterations instead of 18, 2.4x less time in the Hessian). Gradients and
+        Jacobians are exact either way, so the solution satisfies the exact KKT conditions.
     """
 
     def __init__(self, d: np.ndarray, x0_c, nmpc: NMPCConfig, params: Params,
-                 hessian: str = "exact"):
+                 hessian: str = "no-state-curvature"):
         if hessian not in ("exact", "no-state-curvature", "gauss-newton"):
             raise ValueError(f"hessian must be 'exact' or 'no-state-curvature', got {hessian!r}")
         self.hessian = hessian
@@ -383,7 +392,8 @@ def _sparse(vals: ca.MX, rows, cols, src, n_rows: int, n_cols: int) -> ca.MX:
 
 
 def solve_optimum(problem: OptimumProblem, w0: np.ndarray, *, tol: float = 1e-8,
-                  max_iter: int = 500, print_level: int = 0) -> OptimumSolution:
+                  max_iter: int = 500, print_level: int = 0,
+                  ipopt_options: dict[str, Any] | None = None) -> OptimumSolution:
     """Solve the whole-cycle OCP with IPOPT from ``w0``.
 
     Raises
@@ -394,7 +404,7 @@ def solve_optimum(problem: OptimumProblem, w0: np.ndarray, *, tol: float = 1e-8,
     t0 = time.perf_counter()
     nlp, fns = problem.nlp_functions()
     opts = {"ipopt": {"tol": tol, "max_iter": max_iter, "print_level": print_level,
-                      "sb": "yes", "hessian_constant": "no"},
+                      "sb": "yes", "mu_strategy": "adaptive", **(ipopt_options or {})},
             "print_time": False, "error_on_fail": False, "calc_lam_p": False,
             "calc_lam_x": False, **fns}
     solver = ca.nlpsol("optimum", "ipopt", nlp, opts)
@@ -466,7 +476,8 @@ class OptimumController(Controller):
 
 def plan_optimum(d: np.ndarray, x0_c, nmpc: NMPCConfig, params: Params, *,
                  guess_moves_rpm: np.ndarray | None = None, tol: float = 1e-8,
-                 max_iter: int = 500) -> OptimumController:
+                 max_iter: int = 500, hessian: str = "no-state-curvature"
+                 ) -> OptimumController:
     """Solve the whole-cycle OCP of a run and return its replaying controller.
 
     Parameters
@@ -478,13 +489,15 @@ def plan_optimum(d: np.ndarray, x0_c, nmpc: NMPCConfig, params: Params, *,
         simulated from them. Default: both actuators at the middle of their ranges.
     tol, max_iter
         IPOPT's tolerance and iteration limit.
+    hessian : {"no-state-curvature", "exact"}
+        The Lagrangian Hessian IPOPT is given (:class:`OptimumProblem`).
 
     Raises
     ------
     SolveError
         The solve did not converge.
     """
-    problem = OptimumProblem(d, x0_c, nmpc, params)
+    problem = OptimumProblem(d, x0_c, nmpc, params, hessian=hessian)
     if guess_moves_rpm is None:
         guess_moves_rpm = np.tile(problem.ocp.lb_rpm + 0.5 * problem.ocp.range_rpm,
                                   (problem.n, 1))

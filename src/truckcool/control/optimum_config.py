@@ -24,6 +24,10 @@ class OptimumSettings(ParamsBase):
         "controller on the same cycle (states simulated from them), or 'middle' (both "
         "actuators at the middle of their ranges).",
         json_schema_extra={"unit": "-", "source": SOLVER})
+    hessian: Literal["no-state-curvature", "exact"] = Field(
+        "no-state-curvature", description="Lagrangian Hessian given to IPOPT: without the "
+        "state-state block of the intervals' curvature (as the NMPC's SQP; 2-3x cheaper, the "
+        "same optimum) or exact.", json_schema_extra={"unit": "-", "source": SOLVER})
     ipopt_tol: float = quantity(1e-8, "-", SOLVER, "IPOPT's convergence tolerance.", gt=0,
                                 lt=1)
     ipopt_max_iter: int = Field(500, ge=1, le=10000, description="IPOPT's iteration limit; "
