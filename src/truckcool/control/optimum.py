@@ -92,7 +92,10 @@ def interval_functions(ts_steps: int) -> dict[str, ca.Function]:
             [[ca.MX.zeros(N_X, N_X), h_zu[:N_X, :]], [h_zu[:N_X, :].T, h_zu[N_X:, :]]]))]),
         "stage": _stage_function(),
     }
-    return {k: _compiled_fd(f) for k, f in fns.items()}
+    out = {k: _compiled_fd(f) for k, f in fns.items()}
+    # the uncompiled graphs, differentiable by CasADi (benchmarks/optimum.py's plain peer)
+    out.update({f"{k}_uncompiled": f for k, f in fns.items()})
+    return out
 
 
 def _compiled_fd(fun: ca.Function) -> ca.Function:
