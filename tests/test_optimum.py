@@ -139,3 +139,32 @@ def test_tables_get_j_and_the_gap_to_the_optimum_only_when_it_ran():
     assert "| 103 | 3.00 |" in next(ln for ln in text.splitlines() if ln.startswith("| T3 "))
     assert "other T_s" in next(ln for ln in text.splitlines() if ln.startswith("| T1 "))
     assert any(ln.startswith("| optimum ") for ln in text.splitlines())
+
+
+def test_pareto_front_interpolates_at_equal_penalty_and_makes_no_claim_outside():
+    import pandas as pd
+
+    from truckcool.studies.pareto import Front, savings
+
+    pts = pd.DataFrame([
+        # PI: penalty rises as its energy falls; one dominated point (more energy, more penalty)
+        {"family": "pi", "label": "a", "energy_kwh": 10.0, "penalty": 0.0, "above_ref_s": 0,
+         "paper_setting": False},
+        {"family": "pi", "label": "b", "energy_kwh": 6.0, "penalty": 100.0, "above_ref_s": 50,
+         "paper_setting": True},
+        {"family": "pi", "label": "c", "energy_kwh": 7.0, "penalty": 150.0, "above_ref_s": 60,
+         "paper_setting": False},
+        {"family": "pi", "label": "d", "energy_kwh": 4.0, "penalty": 200.0, "above_ref_s": 90,
+         "paper_setting": False},
+        {"family": "nmpc", "label": "n", "energy_kwh": 4.5, "penalty": 50.0, "above_ref_s": 95,
+         "paper_setting": True},
+    ])
+    front = Front.of(pts[pts["family"] == "pi"])
+    assert list(front.penalty) == [0.0, 100.0, 200.0]  # the dominated point left out
+    assert front.energy_at(50.0) == pytest.approx(8.0)
+    assert np.isnan(front.energy_at(250.0))
+    sav = savings(pts).iloc[0]
+    # paper-style: against PI at its own setting (6 kWh); at equal penalty: against 8 kWh
+    assert sav["saving_paper_pct"] == pytest.approx(25.0)
+    assert sav["saving_equal_pct"] == pytest.approx(43.75)
+    assert np.isnan(savings(pts, "above_ref_s").iloc[0]["saving_equal_pct"])  # beyond 90 s

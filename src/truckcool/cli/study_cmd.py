@@ -212,6 +212,26 @@ def weights(cycle, ambient_c, baselines, **opts):
                                      baselines=baselines), opts)
 
 
+@study.command(short_help="Savings at equal temperature: energy-temperature fronts.")
+@_cycle_option
+@_ambient_option
+@click.option("--families", multiple=True, metavar="NAMES",
+              help="Controller families among nmpc, optimum, pi, rb [default: all four].")
+@_execution_options
+def pareto(cycle, ambient_c, families, **opts):
+    """Energy against temperature penalty per family: PI setpoint, RB threshold shift, the
+    K1/K2 ratio of the NMPC and of the optimum; the NMPC's saving at equal penalty beside the
+    paper-style saving. Writes DIR/tables.md and DIR/figures/pareto.png."""
+    from truckcool.studies.pareto import FAMILIES, pareto_scenarios
+
+    fams = _split(families) or list(FAMILIES)
+    bad = [f for f in fams if f not in FAMILIES]
+    if bad:
+        raise InputError(f"--families {bad[0]!r}: valid: {', '.join(FAMILIES)}")
+    _run("pareto", pareto_scenarios(cycle, ambient_c, families=fams,
+                                    duration_s=opts["duration_s"]), opts)
+
+
 @study.command(short_help="NMPC saving under imperfect forecasts, models and sensors.")
 @click.option("--cycles", multiple=True, metavar="NAMES",
               help=f"Cycles, comma-separated [default: {','.join(PAPER_CYCLES)}].")

@@ -74,6 +74,10 @@ def build_report(out_dir: Path, *, figures: bool = True) -> ReportFiles:
         text = compare_markdown(df, cycles, ambients, controllers)
     elif kind == "robustness":
         text = robustness_markdown(df)
+    elif kind == "pareto":
+        from truckcool.report.pareto import pareto_markdown
+
+        text = pareto_markdown(df)
     else:
         text = scenarios_markdown(df, f"Study '{kind}'")
     write_atomic(files.tables_md, text.encode())
@@ -93,6 +97,12 @@ def build_report(out_dir: Path, *, figures: bool = True) -> ReportFiles:
                 files.figures.append(p)
         elif kind == "robustness":
             p = robustness_figure(df, fig_dir / "robustness.png")
+            if p:
+                files.figures.append(p)
+        elif kind == "pareto":
+            from truckcool.report.pareto import pareto_figure
+
+            p = pareto_figure(df, fig_dir / "pareto.png")
             if p:
                 files.figures.append(p)
     return files

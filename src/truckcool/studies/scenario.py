@@ -142,7 +142,7 @@ class Scenario:
         if unknown:
             raise InputError(f"unknown NMPC setting '{unknown[0]}'; valid: "
                              f"{', '.join(NMPC_OVERRIDE_KEYS)}")
-        if self.nmpc and self.controller != "nmpc":
+        if self.nmpc and self.controller not in ("nmpc", "optimum"):  # the optimum solves [nmpc]
             raise InputError(f"NMPC overrides given for controller '{self.controller}'")
         if self.estimator not in ESTIMATOR_KINDS:
             raise InputError(f"unknown estimator '{self.estimator}'; valid: "
