@@ -232,6 +232,21 @@ def pareto(cycle, ambient_c, families, **opts):
                                     duration_s=opts["duration_s"]), opts)
 
 
+@study.command(short_help="The NMPC's gap to the whole-cycle optimum against compute.")
+@click.option("--cycles", multiple=True, metavar="NAMES",
+              help=f"Cycles, comma-separated [default: {','.join(PAPER_CYCLES)}].")
+@click.option("--ambient", "ambient_c", type=float, default=35.0, show_default=True,
+              help="Ambient temperature, degC.")
+@_execution_options
+def gap(cycles, ambient_c, **opts):
+    """The NMPC at several (p, c) and the optimum per cycle: gap of J to the optimum against
+    the p50 solve time (table, DIR/figures/gap_vs_compute.png)."""
+    from truckcool.studies.pareto import gap_scenarios
+
+    _run("gap", gap_scenarios(_split(cycles) or list(PAPER_CYCLES), ambient_c,
+                              duration_s=opts["duration_s"]), opts)
+
+
 @study.command(short_help="NMPC saving under imperfect forecasts, models and sensors.")
 @click.option("--cycles", multiple=True, metavar="NAMES",
               help=f"Cycles, comma-separated [default: {','.join(PAPER_CYCLES)}].")

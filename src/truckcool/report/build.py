@@ -78,6 +78,10 @@ def build_report(out_dir: Path, *, figures: bool = True) -> ReportFiles:
         from truckcool.report.pareto import pareto_markdown
 
         text = pareto_markdown(df)
+    elif kind == "gap":
+        from truckcool.report.pareto import gap_markdown
+
+        text = gap_markdown(df)
     else:
         text = scenarios_markdown(df, f"Study '{kind}'")
     write_atomic(files.tables_md, text.encode())
@@ -103,6 +107,12 @@ def build_report(out_dir: Path, *, figures: bool = True) -> ReportFiles:
             from truckcool.report.pareto import pareto_figure
 
             p = pareto_figure(df, fig_dir / "pareto.png")
+            if p:
+                files.figures.append(p)
+        elif kind == "gap":
+            from truckcool.report.pareto import gap_figure
+
+            p = gap_figure(df, fig_dir / "gap_vs_compute.png")
             if p:
                 files.figures.append(p)
     return files

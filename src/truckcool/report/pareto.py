@@ -70,3 +70,47 @@ def pareto_figure(df: pd.DataFrame, path: Path) -> Path | None:
     fig.suptitle("Energy against temperature penalty (rings: the paper's settings)",
                  fontsize=10)
     return save_figure(fig, path, dpi=120, format="png")
+
+
+def gap_markdown(df: pd.DataFrame) -> str:
+    """Gap to the optimum against compute, per NMPC configuration (rows) and cycle."""
+    from truckcool.studies.pareto import gap_frame
+
+    gaps = gap_frame(df)
+    if gaps.empty:
+        return "# NMPC gap to the optimum\n\nNo NMPC run has finished yet.\n"
+    cycles = list(dict.fromkeys(gaps["cycle"]))
+    rows = []
+    for cfg, group in gaps.groupby("config", sort=False):
+        by_cycle = {r["cycle"]: r for r in group.to_dict("records")}
+        cells = [fmt(by_cycle[c]["gap_pct"]) if c in by_cycle else "-" for c in cycles]
+        rows.append([cfg, *cells, fmt(group["gap_pct"].max()),
+                     fmt(group["solve_ms_p50"].median(), 2)])
+    return "\n".join([
+        "# NMPC gap to the whole-cycle optimum against compute", "",
+        "Gap = 100 (J_NMPC - J_opt) / J_opt, J of Eq. 35 over the run on the 10 s grid. "
+        "p50: median solve time of the closed-loop run, ms (over the cycles).", "",
+        md_table(["configuration", *[f"gap {c} (%)" for c in cycles], "worst gap (%)",
+                  "p50 solve (ms)"], rows), ""])
+
+
+def gap_figure(df: pd.DataFrame, path: Path) -> Path | None:
+    """Fig. 11's companion: the gap to the optimum against the p50 solve time."""
+    from truckcool.studies.pareto import gap_frame
+
+    gaps = gap_frame(df)
+    if gaps.empty:
+        return None
+    fig = Figure(figsize=(6, 4), layout="constrained")
+    ax = fig.subplots()
+    for cycle, group in gaps.groupby("cycle"):
+        ax.plot(group["solve_ms_p50"], group["gap_pct"], marker="o", label=str(cycle))
+        for r in group.to_dict("records"):
+            ax.annotate(r["config"], (r["solve_ms_p50"], r["gap_pct"]),
+                        textcoords="offset points", xytext=(4, 4), fontsize=8)
+    ax.axhline(1.0, color="gray", linestyle=":", label="1 % goal")
+    ax.set_xlabel("NMPC p50 solve time (ms)")
+    ax.set_ylabel("gap to the optimum's J (%)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return save_figure(fig, path, dpi=120, format="png")

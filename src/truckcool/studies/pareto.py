@@ -143,3 +143,37 @@ def savings(points: pd.DataFrame, axis: str = "penalty") -> pd.DataFrame:
                          "baseline_energy_at_equal_kwh": e_equal,
                          "saving_equal_pct": 100 * (e_equal - me["energy_kwh"]) / e_equal})
     return pd.DataFrame(rows)
+
+
+GAP_CONFIGS: tuple[tuple[int, int], ...] = ((12, 6), (24, 6), (36, 6), (36, 12))
+"""(prediction, control horizon) of the gap study at T_s = 10 s; (12, 6) is the paper's."""
+
+
+def gap_scenarios(cycles: Sequence[str], ambient_c: float, *,
+                  configs: Sequence[tuple[int, int]] = GAP_CONFIGS,
+                  duration_s: float | None = None) -> list[Scenario]:
+    """The NMPC at each (p, c) and the whole-cycle optimum, per cycle: the NMPC's gap to
+    the optimum against its compute (the cost J is on the same 10 s grid for all)."""
+    runs = []
+    for cycle in cycles:
+        cycle = check_cycle(cycle)
+        runs += [Scenario.make(cycle, ambient_c, "nmpc", duration_s=duration_s,
+                               nmpc={"prediction_horizon": p, "control_horizon": c},
+                               label=f"p{p} c{c}") for p, c in configs]
+        runs.append(Scenario.make(cycle, ambient_c, "optimum", duration_s=duration_s,
+                                  label="optimum"))
+    return runs
+
+
+def gap_frame(df: pd.DataFrame) -> pd.DataFrame:
+    """Per NMPC configuration and cycle: J, gap to that cycle's optimum (%), p50 solve (ms)."""
+    ok = df[df["status"] == "ok"]
+    rows = []
+    for r in ok[ok["controller"] == "nmpc"].to_dict("records"):
+        opt = ok[(ok["controller"] == "optimum") & (ok["cycle"] == r["cycle"])
+                 & (ok["ambient_c"] == r["ambient_c"])]
+        j_opt = float(opt["j_total"].iloc[0]) if not opt.empty else float("nan")
+        rows.append({"config": r["label"], "cycle": r["cycle"], "j_total": r["j_total"],
+                     "j_optimum": j_opt, "gap_pct": 100 * (r["j_total"] - j_opt) / j_opt,
+                     "solve_ms_p50": r.get("nmpc_solve_ms_p50")})
+    return pd.DataFrame(rows)
