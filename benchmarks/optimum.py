@@ -83,6 +83,8 @@ def main() -> None:
     ap.add_argument("--ambient", type=float, default=35.0)
     ap.add_argument("--plain-duration", type=float, default=1800.0)
     ap.add_argument("--skip-plain", action="store_true")
+    ap.add_argument("--threads", type=int, default=2,
+                    help="threads of truckcool's interval evaluations (the plain one: 1)")
     args = ap.parse_args()
     print(f"{'cycle':24} {'run':>22} {'intervals':>9} {'iter':>5} {'solve (s)':>10} "
           f"{'J':>14}  status")
@@ -92,7 +94,8 @@ def main() -> None:
         runs.append(("truckcool", None))
         for how, duration in runs:
             cfg, d, x0, guess = _setup(cycle, args.ambient, duration)
-            pr = OptimumProblem(d, x0, cfg.nmpc, cfg.params)
+            pr = OptimumProblem(d, x0, cfg.nmpc, cfg.params,
+                                threads=1 if how == "plain" else args.threads)
             w0 = pr.guess_from_moves(guess)
             if how == "plain":
                 j, it, secs, status = plain_solve(pr, w0)

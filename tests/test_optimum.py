@@ -168,3 +168,10 @@ def test_pareto_front_interpolates_at_equal_penalty_and_makes_no_claim_outside()
     assert sav["saving_paper_pct"] == pytest.approx(25.0)
     assert sav["saving_equal_pct"] == pytest.approx(43.75)
     assert np.isnan(savings(pts, "above_ref_s").iloc[0]["saving_equal_pct"])  # beyond 90 s
+
+
+def test_threads_change_nothing_but_the_speed(vecto_dir):
+    d, x0, cfg = _problem(vecto_dir, 400)
+    j = [plan_optimum(d, x0, cfg.nmpc, cfg.params, threads=t).solution for t in (1, 2)]
+    assert j[0].iterations == j[1].iterations
+    np.testing.assert_allclose(j[0].moves_rpm, j[1].moves_rpm, rtol=0, atol=1e-9)

@@ -187,10 +187,17 @@ class OptimumProblem:
         two directional derivatives instead of seven; on Long Haul the same optimum to 1e-9
         in 19 iterations instead of 18, 2.4x less time in the Hessian). Gradients and
         Jacobians are exact either way, so the solution satisfies the exact KKT conditions.
+    threads : int
+        Threads that evaluate the intervals' Jacobians and curvatures (the same numbers on
+        any number; 2 threads: Long Haul 6.3 -> 3.5 s on this 2-core machine).
     """
 
     def __init__(self, d: np.ndarray, x0_c, nmpc: NMPCConfig, params: Params,
-                 hessian: str = "no-state-curvature"):
+                 hessian: str = "no-state-curvature", threads: int = 1):
+        if int(threads) < 1:
+            raise ValueError(f"threads must be at least 1, got {threads}")
+        # the intervals' Jacobians and curvatures are independent: evaluated on threads
+        self._parallel = ("serial",) if int(threads) == 1 else ("thread", int(threads))
         if hessian not in ("exact", "no-state-curvature", "gauss-newton"):
             raise ValueError(f"hessian must be 'exact' or 'no-state-curvature', got {hessian!r}")
         self.hessian = hessian
@@ -302,7 +309,7 @@ class OptimumProblem:
         n_jac = N_X * N_Z * (n - 1)
         one, minus_one = n_jac, n_jac + 1
         if dyn:
-            jac = self.fns["jac"].map(n - 1, "serial")(*dyn[1])  # (5, 7 (N-1))
+            jac = self.fns["jac"].map(n - 1, *self._parallel)(*dyn[1])  # (5, 7 (N-1))
             vals = ca.vertcat(-ca.vec(jac), 1.0, -1.0)
             for k in range(n - 1):
                 r0 = N_X * k
@@ -332,7 +339,7 @@ class OptimumProblem:
         if dyn and self.hessian != "gauss-newton":
             lam_dyn = ca.reshape(lam_g[:n_dyn], N_X, n - 1)
             h_fn = self.fns["hess" if self.hessian == "exact" else "hess_u"]
-            h_dyn = h_fn.map(n - 1, "serial")(*dyn[1], lam_dyn)
+            h_dyn = h_fn.map(n - 1, *self._parallel)(*dyn[1], lam_dyn)
             blocks = blocks - ca.horzcat(h_dyn, ca.MX.zeros(N_Z, N_Z))
         rows, cols, src = [], [], []
         for k in range(n):
@@ -479,7 +486,7 @@ class OptimumController(Controller):
 
 def plan_optimum(d: np.ndarray, x0_c, nmpc: NMPCConfig, params: Params, *,
                  guess_moves_rpm: np.ndarray | None = None, tol: float = 1e-8,
-                 max_iter: int = 500, hessian: str = "no-state-curvature"
+                 max_iter: int = 500, hessian: str = "no-state-curvature", threads: int = 1
                  ) -> OptimumController:
     """Solve the whole-cycle OCP of a run and return its replaying controller.
 
@@ -492,15 +499,16 @@ def plan_optimum(d: np.ndarray, x0_c, nmpc: NMPCConfig, params: Params, *,
         simulated from them. Default: both actuators at the middle of their ranges.
     tol, max_iter
         IPOPT's tolerance and iteration limit.
-    hessian : {"no-state-curvature", "exact"}
-        The Lagrangian Hessian IPOPT is given (:class:`OptimumProblem`).
+    hessian, threads
+        The Lagrangian Hessian IPOPT is given and the threads that evaluate the intervals
+        (:class:`OptimumProblem`).
 
     Raises
     ------
     SolveError
         The solve did not converge.
     """
-    problem = OptimumProblem(d, x0_c, nmpc, params, hessian=hessian)
+    problem = OptimumProblem(d, x0_c, nmpc, params, hessian=hessian, threads=threads)
     if guess_moves_rpm is None:
         guess_moves_rpm = np.tile(problem.ocp.lb_rpm + 0.5 * problem.ocp.range_rpm,
                                   (problem.n, 1))

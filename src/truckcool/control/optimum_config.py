@@ -28,6 +28,10 @@ class OptimumSettings(ParamsBase):
         "no-state-curvature", description="Lagrangian Hessian given to IPOPT: without the "
         "state-state block of the intervals' curvature (as the NMPC's SQP; 2-3x cheaper, the "
         "same optimum) or exact.", json_schema_extra={"unit": "-", "source": SOLVER})
+    threads: int = Field(2, ge=1, le=256, description="Threads that evaluate the intervals' "
+                         "Jacobians and curvatures (same result on any number; a study with "
+                         "--jobs > 1 may want 1).", json_schema_extra={"unit": "-",
+                                                                      "source": SOLVER})
     ipopt_tol: float = quantity(1e-8, "-", SOLVER, "IPOPT's convergence tolerance.", gt=0,
                                 lt=1)
     ipopt_max_iter: int = Field(500, ge=1, le=10000, description="IPOPT's iteration limit; "

@@ -87,7 +87,8 @@ def optimum_controller(disturbances: pd.DataFrame, config: RunConfig) -> Control
         guess = sampled_moves(warm.inputs[:, 5:7], config.nmpc.ts_s)
     return plan_optimum(disturbance_matrix(disturbances), x0, config.nmpc, config.params,
                         guess_moves_rpm=guess, tol=settings.ipopt_tol,
-                        max_iter=settings.ipopt_max_iter, hessian=settings.hessian)
+                        max_iter=settings.ipopt_max_iter, hessian=settings.hessian,
+                        threads=settings.threads)
 
 
 @dataclass
