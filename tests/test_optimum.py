@@ -175,3 +175,21 @@ def test_threads_change_nothing_but_the_speed(vecto_dir):
     j = [plan_optimum(d, x0, cfg.nmpc, cfg.params, threads=t).solution for t in (1, 2)]
     assert j[0].iterations == j[1].iterations
     np.testing.assert_allclose(j[0].moves_rpm, j[1].moves_rpm, rtol=0, atol=1e-9)
+
+
+def test_gap_frame_compares_each_nmpc_run_with_the_optimum_of_its_own_cycle():
+    import pandas as pd
+
+    from truckcool.studies.pareto import gap_frame, gap_scenarios
+
+    df = pd.DataFrame([_row("nmpc", 110.0, label="p12 c6 sub2", nmpc_solve_ms_p50=0.8),
+                       _row("optimum", 100.0),
+                       _row("nmpc", 42.0, cycle="selv-like", label="p12 c6 sub2",
+                            nmpc_solve_ms_p50=0.9),
+                       _row("optimum", 40.0, cycle="selv-like")])
+    gaps = gap_frame(df).set_index("cycle")["gap_pct"]
+    assert gaps[CYCLE] == pytest.approx(10.0) and gaps["selv-like"] == pytest.approx(5.0)
+    runs = gap_scenarios([CYCLE], AMBIENT_C)
+    assert [r.controller for r in runs].count("optimum") == 1
+    # the default substeps are not an override, so earlier studies keep their scenario ids
+    assert dict(runs[0].nmpc) == {"prediction_horizon": 12, "control_horizon": 6}

@@ -145,21 +145,29 @@ def savings(points: pd.DataFrame, axis: str = "penalty") -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-GAP_CONFIGS: tuple[tuple[int, int], ...] = ((12, 6), (24, 6), (36, 6), (36, 12))
-"""(prediction, control horizon) of the gap study at T_s = 10 s; (12, 6) is the paper's."""
+GAP_CONFIGS: tuple[tuple[int, int, int], ...] = (
+    (12, 6, 2), (24, 6, 2), (36, 6, 2), (36, 12, 2),
+    (24, 6, 1), (36, 6, 1), (48, 6, 1), (72, 6, 1))
+"""(prediction horizon, control horizon, prediction substeps) of the gap study at T_s = 10 s;
+(12, 6, 2) is the paper's configuration with truckcool's default substeps. One 10 s
+Rosenbrock step per sample halves the cost of a step of the horizon."""
 
 
 def gap_scenarios(cycles: Sequence[str], ambient_c: float, *,
-                  configs: Sequence[tuple[int, int]] = GAP_CONFIGS,
+                  configs: Sequence[tuple[int, int, int]] = GAP_CONFIGS,
                   duration_s: float | None = None) -> list[Scenario]:
     """The NMPC at each (p, c) and the whole-cycle optimum, per cycle: the NMPC's gap to
     the optimum against its compute (the cost J is on the same 10 s grid for all)."""
     runs = []
     for cycle in cycles:
         cycle = check_cycle(cycle)
+        default_sub = NMPCConfig().prediction_substeps
         runs += [Scenario.make(cycle, ambient_c, "nmpc", duration_s=duration_s,
-                               nmpc={"prediction_horizon": p, "control_horizon": c},
-                               label=f"p{p} c{c}") for p, c in configs]
+                               nmpc={"prediction_horizon": p, "control_horizon": c,
+                                     # the default left out: a scenario's id stays the same
+                                     **({} if sub == default_sub else
+                                        {"prediction_substeps": sub})},
+                               label=f"p{p} c{c} sub{sub}") for p, c, sub in configs]
         runs.append(Scenario.make(cycle, ambient_c, "optimum", duration_s=duration_s,
                                   label="optimum"))
     return runs

@@ -37,7 +37,8 @@ ControllerName = str
 CONTROLLERS: tuple[ControllerName, ...] = CONTROLLER_KINDS
 
 
-NMPC_OVERRIDE_KEYS = ("ts_s", "prediction_horizon", "control_horizon", "k1", "k2")
+NMPC_OVERRIDE_KEYS = ("ts_s", "prediction_horizon", "control_horizon", "k1", "k2",
+                      "prediction_substeps")
 """NMPC settings a study may vary (the ``nmpc`` overrides of ``simulation.run_case``)."""
 
 PARAM_SECTIONS: tuple[str, ...] = tuple(k for k in SECTIONS if k != "nmpc")
