@@ -58,9 +58,24 @@ T_CL1 = STATE_INDEX["t_cl1_c"]
 N_Z = N_X + 2  # one interval's variables (state, move)
 
 
+class _CompiledOnDemand(dict):
+    """The interval functions by name, each compiled on first use (a fresh clone compiles
+    only what its Hessian option needs); ``<name>_uncompiled`` gives the symbolic one."""
+
+    def __init__(self, symbolic: dict[str, ca.Function]):
+        super().__init__()
+        self._symbolic = symbolic
+
+    def __missing__(self, key: str) -> ca.Function:
+        if key.endswith("_uncompiled"):
+            return self._symbolic[key.removesuffix("_uncompiled")]
+        self[key] = fun = _compiled_fd(self._symbolic[key])
+        return fun
+
+
 @lru_cache(maxsize=4)
 def interval_functions(ts_steps: int) -> dict[str, ca.Function]:
-    """Compiled functions of one ``ts_steps``-second interval of the plant's 1 s step.
+    """Functions of one ``ts_steps``-second interval of the plant's 1 s step (compiled on use).
 
     ``phi(x, D, u, p, q) -> x_next`` with ``D`` (5, ts_steps) the 1 Hz disturbances and ``u``
     the scaled move; ``jac(x, D, u, p, q) -> d x_next / d(x, u)`` (5 x 7);
@@ -92,10 +107,7 @@ def interval_functions(ts_steps: int) -> dict[str, ca.Function]:
             [[ca.MX.zeros(N_X, N_X), h_zu[:N_X, :]], [h_zu[:N_X, :].T, h_zu[N_X:, :]]]))]),
         "stage": _stage_function(),
     }
-    out = {k: _compiled_fd(f) for k, f in fns.items()}
-    # the uncompiled graphs, differentiable by CasADi (benchmarks/optimum.py's plain peer)
-    out.update({f"{k}_uncompiled": f for k, f in fns.items()})
-    return out
+    return _CompiledOnDemand(fns)
 
 
 def _compiled_fd(fun: ca.Function) -> ca.Function:
