@@ -193,3 +193,11 @@ def test_gap_frame_compares_each_nmpc_run_with_the_optimum_of_its_own_cycle():
     assert [r.controller for r in runs].count("optimum") == 1
     # the default substeps are not an override, so earlier studies keep their scenario ids
     assert dict(runs[0].nmpc) == {"prediction_horizon": 12, "control_horizon": 6}
+
+
+def test_a_scenario_may_set_the_prediction_substeps():
+    from truckcool.studies.scenario import Scenario
+
+    s = Scenario.make(CYCLE, AMBIENT_C, "nmpc", nmpc={"prediction_substeps": 1})
+    assert s.nmpc_overrides() == {"prediction_substeps": 1}
+    assert isinstance(s.nmpc_overrides()["prediction_substeps"], int)

@@ -200,7 +200,7 @@ class Scenario:
         """Overrides in the types ``run_case`` expects (horizons as int), or ``None``."""
         if not self.nmpc:
             return None
-        ints = {"prediction_horizon", "control_horizon"}
+        ints = {"prediction_horizon", "control_horizon", "prediction_substeps"}
         return {k: int(v) if k in ints else v for k, v in self.nmpc}
 
     @property
