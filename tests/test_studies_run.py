@@ -159,10 +159,14 @@ def _horizons(tmp_path: Path, *extra: str) -> pd.DataFrame:
     df = pd.read_csv(out / "results.csv").set_index("label")
     assert set(df["status"]) == {"ok"}
     # the override reached the controller: one NLP per sample, 120 s / Ts samples
-    for label, row in df.iterrows():
+    for label, row in df[df["controller"] == "nmpc"].iterrows():
         assert abs(row["nmpc_steps"] - 120 / row["nmpc_ts_s"]) <= 1, label
+    # the whole-cycle optimum is the reference row (--no-optimum leaves it out)
+    assert (df["controller"] == "optimum").sum() == (0 if "--no-optimum" in extra else 1)
+    if "optimum" in df.index and "T3" in df.index:  # the same cost on the same 10 s grid
+        assert df.loc["optimum", "j_total"] <= df.loc["T3", "j_total"]
     assert (out / "figures" / "energy_vs_compute.png").read_bytes()[:4] == b"\x89PNG"
-    return df
+    return df[df["controller"] == "nmpc"]
 
 
 def test_horizon_study_applies_the_chosen_table6_configurations(tmp_path, capsys):
