@@ -104,7 +104,8 @@ def gap_figure(df: pd.DataFrame, path: Path) -> Path | None:
     fig = Figure(figsize=(6, 4), layout="constrained")
     ax = fig.subplots()
     for cycle, group in gaps.groupby("cycle"):
-        ax.plot(group["solve_ms_p50"], group["gap_pct"], marker="o", label=str(cycle))
+        ax.plot(group["solve_ms_p50"], group["gap_pct"], marker="o", linestyle="none",
+                label=str(cycle))  # configurations, not a sequence: no lines
         for r in group.to_dict("records"):
             ax.annotate(r["config"], (r["solve_ms_p50"], r["gap_pct"]),
                         textcoords="offset points", xytext=(4, 4), fontsize=8)
