@@ -70,6 +70,8 @@ def test_restart_from_another_guess_reaches_the_same_optimum(vecto_dir):
     guesses = [None, np.tile(ub, (n, 1)), lb + rng.uniform(size=(n, 2)) * (ub - lb)]
     j = [plan_optimum(d, x0, cfg.nmpc, cfg.params, guess_moves_rpm=g).solution.j_total
          for g in guesses]
+    # and the exact Hessian (the default leaves out the intervals' state curvature)
+    j.append(plan_optimum(d, x0, cfg.nmpc, cfg.params, hessian="exact").solution.j_total)
     assert max(j) - min(j) <= 1e-4 * min(j), j
 
 

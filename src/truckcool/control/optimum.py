@@ -308,14 +308,11 @@ class OptimumProblem:
         rate = ca.vec(u_all[:, 1:] - u_all[:, :-1]) if n > 1 else ca.MX(0, 1)
         g = ca.vertcat(ca.vec(dyn[0]) if dyn else ca.MX(0, 1), rate)
         n_dyn = N_X * (n - 1)
-        # gradient of f: stage 0 only through u_0 (x_0 is a constant)
-        grad_f = ca.MX.zeros(self.n_w)
-        order = np.concatenate([[5, 6]] + [np.arange(N_Z) + N_Z * k for k in range(1, n)])
+        # gradient of f: stage 0 only through u_0 (x_0 is a constant); w is stage-ordered
+        # ([u_0, (x_k, u_k) for k >= 1]), so the stage gradients are in w's order
+        order = np.concatenate([[N_X, N_X + 1]] + [np.arange(N_Z) + N_Z * k
+                                                   for k in range(1, n)])
         grad_f = ca.vec(stage_g)[order.tolist()]
-        # w is stage-ordered, so the gradient's entries are in w order already
-        assert np.array_equal(np.concatenate([ui[0]] + [np.concatenate([xi[k - 1], ui[k]])
-                                                        for k in range(1, n)]),
-                              np.arange(self.n_w))
         # Jacobian of g from triplets (row, col, source index into vals)
         rows, cols, src = [], [], []
         n_jac = N_X * N_Z * (n - 1)
