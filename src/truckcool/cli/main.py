@@ -44,6 +44,9 @@ def _register() -> None:
     from truckcool.cli import export_cmd
 
     cli.add_command(export_cmd.export_group)
+    from truckcool.cli import optimum_cmd
+
+    cli.add_command(optimum_cmd.optimum)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -153,7 +153,8 @@ def _run(kind: str, scenarios, opts: dict, manifest_extra: dict | None = None) -
               help="Ambient temperatures, degC [default: 30,35,40].")
 @click.option("--controllers", multiple=True, metavar="NAMES",
               help=f"Controllers among {', '.join(CONTROLLERS)} [default: nmpc, pi, rb, the "
-                   "paper's, in this order].")
+                   "paper's, in this order]; with optimum every table gets J and the gap to "
+                   "the whole-cycle optimum.")
 @_execution_options
 def compare(cycles, ambients, controllers, **opts):
     """The paper's comparison matrix: cycles x ambients x controllers (Tables 12-17, Figs. 12-14).
@@ -184,8 +185,10 @@ _ambient_option = click.option("--ambient", "ambient_c", type=float, default=STU
 @_ambient_option
 @click.option("--only", "only", multiple=True, metavar="TESTS",
               help="Run only these Table 6 tests, comma-separated (e.g. T1,T3) [default: all].")
+@click.option("--optimum/--no-optimum", default=True, show_default=True,
+              help="Also solve the whole-cycle optimum: the reference row (J, gap to it).")
 @_execution_options
-def horizons(cycle, ambient_c, only, **opts):
+def horizons(cycle, ambient_c, only, optimum, **opts):
     """Table 6 / Fig. 11: the five (Ts, p, c) NMPC configurations; E_CS and wall time."""
     names = _split(only)
     known = [h.test for h in TABLE6_CONFIGS]
@@ -193,8 +196,8 @@ def horizons(cycle, ambient_c, only, **opts):
     if bad:
         raise InputError(f"--only {bad[0]!r}: not a Table 6 test; valid: {', '.join(known)}")
     configs = [h for h in TABLE6_CONFIGS if not names or h.test in names]
-    _run("horizons", horizon_scenarios(cycle, ambient_c, configs, duration_s=opts["duration_s"]),
-         opts)
+    _run("horizons", horizon_scenarios(cycle, ambient_c, configs, duration_s=opts["duration_s"],
+                                       optimum=optimum), opts)
 
 
 @study.command(short_help="Table 7: T_cl1, E_CS, e_CS per (K1, K2).")
@@ -207,6 +210,41 @@ def weights(cycle, ambient_c, baselines, **opts):
     """Table 7: the seven (K1, K2) pairs; mean/max T_cl1, E_CS, e_CS, 60 degC violations."""
     _run("weights", weight_scenarios(cycle, ambient_c, duration_s=opts["duration_s"],
                                      baselines=baselines), opts)
+
+
+@study.command(short_help="Savings at equal temperature: energy-temperature fronts.")
+@_cycle_option
+@_ambient_option
+@click.option("--families", multiple=True, metavar="NAMES",
+              help="Controller families among nmpc, optimum, pi, rb [default: all four].")
+@_execution_options
+def pareto(cycle, ambient_c, families, **opts):
+    """Energy against temperature penalty per family: PI setpoint, RB threshold shift, the
+    K1/K2 ratio of the NMPC and of the optimum; the NMPC's saving at equal penalty beside the
+    paper-style saving. Writes DIR/tables.md and DIR/figures/pareto.png."""
+    from truckcool.studies.pareto import FAMILIES, pareto_scenarios
+
+    fams = _split(families) or list(FAMILIES)
+    bad = [f for f in fams if f not in FAMILIES]
+    if bad:
+        raise InputError(f"--families {bad[0]!r}: valid: {', '.join(FAMILIES)}")
+    _run("pareto", pareto_scenarios(cycle, ambient_c, families=fams,
+                                    duration_s=opts["duration_s"]), opts)
+
+
+@study.command(short_help="The NMPC's gap to the whole-cycle optimum against compute.")
+@click.option("--cycles", multiple=True, metavar="NAMES",
+              help=f"Cycles, comma-separated [default: {','.join(PAPER_CYCLES)}].")
+@click.option("--ambient", "ambient_c", type=float, default=35.0, show_default=True,
+              help="Ambient temperature, degC.")
+@_execution_options
+def gap(cycles, ambient_c, **opts):
+    """The NMPC at several (p, c) and the optimum per cycle: gap of J to the optimum against
+    the p50 solve time (table, DIR/figures/gap_vs_compute.png)."""
+    from truckcool.studies.pareto import gap_scenarios
+
+    _run("gap", gap_scenarios(_split(cycles) or list(PAPER_CYCLES), ambient_c,
+                              duration_s=opts["duration_s"]), opts)
 
 
 @study.command(short_help="NMPC saving under imperfect forecasts, models and sensors.")

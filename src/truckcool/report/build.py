@@ -86,6 +86,14 @@ def build_report(out_dir: Path, *, figures: bool = True) -> ReportFiles:
         text = compare_markdown(df, cycles, ambients, controllers)
     elif kind == "robustness":
         text = robustness_markdown(df)
+    elif kind == "pareto":
+        from truckcool.report.pareto import pareto_markdown
+
+        text = pareto_markdown(df)
+    elif kind == "gap":
+        from truckcool.report.pareto import gap_markdown
+
+        text = gap_markdown(df)
     else:
         text = scenarios_markdown(df, f"Study '{kind}'")
     write_atomic(files.tables_md, text.encode())
@@ -105,6 +113,18 @@ def build_report(out_dir: Path, *, figures: bool = True) -> ReportFiles:
                 files.figures.append(p)
         elif kind == "robustness":
             p = robustness_figure(df, fig_dir / "robustness.png")
+            if p:
+                files.figures.append(p)
+        elif kind == "pareto":
+            from truckcool.report.pareto import pareto_figure
+
+            p = pareto_figure(df, fig_dir / "pareto.png")
+            if p:
+                files.figures.append(p)
+        elif kind == "gap":
+            from truckcool.report.pareto import gap_figure
+
+            p = gap_figure(df, fig_dir / "gap_vs_compute.png")
             if p:
                 files.figures.append(p)
     return files

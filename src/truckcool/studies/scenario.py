@@ -38,7 +38,7 @@ CONTROLLERS: tuple[ControllerName, ...] = CONTROLLER_KINDS
 
 
 NMPC_OVERRIDE_KEYS = ("ts_s", "prediction_horizon", "control_horizon", "k1", "k2", "t_ref_c",
-                      "offset_free")
+                      "offset_free", "prediction_substeps")
 """NMPC settings a study may vary (the ``nmpc`` overrides of ``simulation.run_case``)."""
 
 PARAM_SECTIONS: tuple[str, ...] = tuple(k for k in SECTIONS if k != "nmpc")
@@ -149,7 +149,7 @@ class Scenario:
         if unknown:
             raise InputError(f"unknown NMPC setting '{unknown[0]}'; valid: "
                              f"{', '.join(NMPC_OVERRIDE_KEYS)}")
-        if self.nmpc and self.controller != "nmpc":
+        if self.nmpc and self.controller not in ("nmpc", "optimum"):  # the optimum solves [nmpc]
             raise InputError(f"NMPC overrides given for controller '{self.controller}'")
         if self.estimator not in ESTIMATOR_KINDS:
             raise InputError(f"unknown estimator '{self.estimator}'; valid: "
@@ -206,7 +206,8 @@ class Scenario:
         """Overrides in the types ``run_case`` expects (horizons as int), or ``None``."""
         if not self.nmpc:
             return None
-        ints, flags = {"prediction_horizon", "control_horizon"}, {"offset_free"}
+        ints = {"prediction_horizon", "control_horizon", "prediction_substeps"}
+        flags = {"offset_free"}
         return {k: int(v) if k in ints else bool(v) if k in flags else v for k, v in self.nmpc}
 
     @property
