@@ -236,6 +236,7 @@ class OptimumProblem:
     # ----- variable layout: w = [u_0, x_1, u_1, x_2, u_2, ..., x_{N-1}, u_{N-1}]
     @property
     def n_w(self) -> int:
+        """Number of decision variables: the first move, then a state and a move per interval."""
         return 2 + (self.n - 1) * N_Z
 
     def u_index(self) -> np.ndarray:
@@ -415,6 +416,24 @@ def solve_optimum(problem: OptimumProblem, w0: np.ndarray, *, tol: float = 1e-8,
                   ipopt_options: dict[str, Any] | None = None) -> OptimumSolution:
     """Solve the whole-cycle OCP with IPOPT from ``w0``.
 
+    Parameters
+    ----------
+    problem : OptimumProblem
+        The transcription (intervals, bounds, rate limits, cost).
+    w0 : numpy.ndarray
+        Start point in the problem's variable layout (``problem.n_w`` values).
+    tol, max_iter : float, int
+        IPOPT's tolerance and iteration limit.
+    print_level : int
+        IPOPT's output level (0: silent).
+    ipopt_options : dict, optional
+        Further IPOPT options.
+
+    Returns
+    -------
+    OptimumSolution
+        The optimal variables, J, status, iterations and solve time.
+
     Raises
     ------
     SolveError
@@ -512,6 +531,12 @@ def plan_optimum(d: np.ndarray, x0_c, nmpc: NMPCConfig, params: Params, *,
         The Lagrangian Hessian IPOPT is given and the threads that evaluate the intervals
         (:class:`OptimumProblem`).
 
+    Returns
+    -------
+    OptimumController
+        Replays the optimal moves at the T_s samples (its ``solution`` holds J, status,
+        iterations and solve time).
+
     Raises
     ------
     SolveError
@@ -526,7 +551,20 @@ def plan_optimum(d: np.ndarray, x0_c, nmpc: NMPCConfig, params: Params, *,
 
 
 def sampled_moves(commands_rpm: np.ndarray, ts_s: float) -> np.ndarray:
-    """The commands (n, 2) of a 1 Hz run at the ``T_s`` samples (0, T_s, 2 T_s, ...)."""
+    """The commands (n, 2) of a 1 Hz run at the ``T_s`` samples (0, T_s, 2 T_s, ...).
+
+    Parameters
+    ----------
+    commands_rpm : numpy.ndarray, shape (N, 2)
+        Fan and pump command of every second, rpm.
+    ts_s : float
+        Sample time of the moves, s.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 2)
+        The commands at the samples, rpm (a warm start of the optimum).
+    """
     step = int(round(ts_s))
     n_int = len(commands_rpm) - 1
     return np.asarray(commands_rpm, float)[np.arange(0, max(n_int, 1), step)]

@@ -8,7 +8,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from truckcool.fileio import save_figure
-from truckcool.report.style import controller_style
+from truckcool.simulation.style import controller_style
 from truckcool.report.tables import fmt, md_table
 from truckcool.studies.pareto import K1_REF, Front, front_points, savings
 
@@ -18,7 +18,18 @@ AXES = (("penalty", f"temperature penalty K1 sum eps_T^2 (K1 = {K1_REF:g})"),
 
 def pareto_markdown(df: pd.DataFrame) -> str:
     """Every point of every front, then the savings at the paper's settings and at equal
-    penalty on both penalty axes."""
+    penalty on both penalty axes.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The Pareto study's results frame.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     pts = front_points(df)
     if pts.empty:
         return "# Savings at equal temperature\n\nNo scenario has finished yet.\n"
@@ -48,7 +59,20 @@ def pareto_markdown(df: pd.DataFrame) -> str:
 
 
 def pareto_figure(df: pd.DataFrame, path: Path) -> Path | None:
-    """E_CS against both penalties, one front per family, the paper's settings ringed."""
+    """E_CS against both penalties, one front per family, the paper's settings ringed.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The Pareto study's results frame.
+    path : pathlib.Path
+        PNG to write.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The written file, None when no scenario has finished.
+    """
     pts = front_points(df)
     if pts.empty:
         return None
@@ -73,7 +97,18 @@ def pareto_figure(df: pd.DataFrame, path: Path) -> Path | None:
 
 
 def gap_markdown(df: pd.DataFrame) -> str:
-    """Gap to the optimum against compute, per NMPC configuration (rows) and cycle."""
+    """Gap to the optimum against compute, per NMPC configuration (rows) and cycle.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The gap study's results frame.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     from truckcool.studies.pareto import gap_frame
 
     gaps = gap_frame(df)
@@ -95,7 +130,20 @@ def gap_markdown(df: pd.DataFrame) -> str:
 
 
 def gap_figure(df: pd.DataFrame, path: Path) -> Path | None:
-    """Fig. 11's companion: the gap to the optimum against the p50 solve time."""
+    """Fig. 11's companion: the gap to the optimum against the p50 solve time.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The gap study's results frame.
+    path : pathlib.Path
+        PNG to write.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The written file, None when no NMPC run has finished.
+    """
     from truckcool.studies.pareto import gap_frame
 
     gaps = gap_frame(df)

@@ -141,12 +141,33 @@ def _truncation_note(df: pd.DataFrame) -> str:
 
 
 def has_optimum(df: pd.DataFrame) -> bool:
-    """Whether the study ran the whole-cycle optimum (then its tables get J and gap columns)."""
+    """Whether the study ran the whole-cycle optimum (then its tables get J and gap columns).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The study's results frame.
+
+    Returns
+    -------
+    bool
+    """
     return "controller" in df and bool((df["controller"] == "optimum").any())
 
 
 def gap_pct(row: dict[str, Any] | None, optimum: dict[str, Any] | None) -> str:
-    """``100 (J - J_opt) / J_opt`` of a run against the optimum of its scenario, or ``-``."""
+    """``100 (J - J_opt) / J_opt`` of a run against the optimum of its scenario, or ``-``.
+
+    Parameters
+    ----------
+    row, optimum : dict or None
+        The run's and the optimum's result rows.
+
+    Returns
+    -------
+    str
+        The gap in %, formatted, or ``-`` when either is missing or failed.
+    """
     if not (_ok(row) and _ok(optimum)):
         return "-"
     j, j_opt = _num(row.get("j_total")), _num(optimum.get("j_total"))

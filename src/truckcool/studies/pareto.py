@@ -39,7 +39,18 @@ FAMILIES = ("nmpc", "optimum", "pi", "rb")
 
 
 def rb_shift_params(shift_k: float) -> dict[str, tuple[float, ...] | float]:
-    """``rule_based.*`` overrides moving every temperature threshold by ``shift_k``."""
+    """``rule_based.*`` overrides moving every temperature threshold by ``shift_k``.
+
+    Parameters
+    ----------
+    shift_k : float
+        Shift of every breakpoint and switch temperature, K.
+
+    Returns
+    -------
+    dict
+        ``section.key`` overrides of the run configuration.
+    """
     rb = RuleBasedSettings()
     return {"rule_based.pump_breakpoints_c": tuple(v + shift_k for v in rb.pump_breakpoints_c),
             "rule_based.fan_breakpoints_c": tuple(v + shift_k for v in rb.fan_breakpoints_c),
@@ -49,7 +60,23 @@ def rb_shift_params(shift_k: float) -> dict[str, tuple[float, ...] | float]:
 
 def pareto_scenarios(cycle: str, ambient_c: float, *, families: Sequence[str] = FAMILIES,
                      duration_s: float | None = None) -> list[Scenario]:
-    """One run per knob value of each family (labels say the knob)."""
+    """One run per knob value of each family (labels say the knob).
+
+    Parameters
+    ----------
+    cycle : str
+        Cycle name.
+    ambient_c : float
+        Ambient temperature, degC.
+    families : sequence of str
+        Controller families to sweep (PI setpoint, RB shift, NMPC and optimum K1/K2).
+    duration_s : float, optional
+        Truncate the cycle to its first seconds.
+
+    Returns
+    -------
+    list of Scenario
+    """
     cycle = check_cycle(cycle)
     runs = []
     for fam in families:
@@ -81,7 +108,19 @@ def _is_paper_setting(row: dict) -> bool:
 
 def front_points(df: pd.DataFrame) -> pd.DataFrame:
     """Per finished run: family, knob label, E_CS (kWh), penalty at K1_ref, seconds above T_ref,
-    whether it is the paper's setting."""
+    whether it is the paper's setting.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The Pareto study's results frame.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``family``, ``label``, ``energy_kwh``, ``penalty``, ``above_ref_s``,
+        ``paper_setting``.
+    """
     rows = []
     for r in df[df["status"] == "ok"].to_dict("records"):
         k1_run = float(r.get("nmpc_k1", K1_REF)) if r["controller"] in ("nmpc", "optimum") \
@@ -104,6 +143,20 @@ class Front:
 
     @classmethod
     def of(cls, points: pd.DataFrame, axis: str = "penalty") -> Front:
+        """The non-dominated points of ``points`` (columns ``axis`` and ``energy_kwh``).
+
+        Parameters
+        ----------
+        points : pandas.DataFrame
+            One row per run of a family.
+        axis : str
+            The temperature-penalty column (``penalty``: the K1 term; or seconds above 48 degC).
+
+        Returns
+        -------
+        Front
+            Penalty increasing, energy strictly decreasing.
+        """
         pts = points.sort_values([axis, "energy_kwh"])
         keep, best = [], np.inf
         for pen, e in zip(pts[axis], pts["energy_kwh"], strict=True):
@@ -123,7 +176,20 @@ class Front:
 
 def savings(points: pd.DataFrame, axis: str = "penalty") -> pd.DataFrame:
     """The NMPC's (and the optimum's) saving against PI and RB, paper-style and at equal
-    penalty (on ``axis``: ``penalty`` or ``above_ref_s``), at the paper's settings."""
+    penalty (on ``axis``: ``penalty`` or ``above_ref_s``), at the paper's settings.
+
+    Parameters
+    ----------
+    points : pandas.DataFrame
+        :func:`front_points` of the study.
+    axis : str
+        The penalty axis.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (controller, baseline): the paper-style and the equal-penalty saving, %.
+    """
     rows = []
     for who in ("nmpc", "optimum"):
         mine = points[(points["family"] == who) & points["paper_setting"]]
@@ -157,7 +223,23 @@ def gap_scenarios(cycles: Sequence[str], ambient_c: float, *,
                   configs: Sequence[tuple[int, int, int]] = GAP_CONFIGS,
                   duration_s: float | None = None) -> list[Scenario]:
     """The NMPC at each (p, c) and the whole-cycle optimum, per cycle: the NMPC's gap to
-    the optimum against its compute (the cost J is on the same 10 s grid for all)."""
+    the optimum against its compute (the cost J is on the same 10 s grid for all).
+
+    Parameters
+    ----------
+    cycles : sequence of str
+        Cycle names.
+    ambient_c : float
+        Ambient temperature, degC.
+    configs : sequence of (int, int, int)
+        (prediction horizon, control horizon, substeps) per NMPC configuration.
+    duration_s : float, optional
+        Truncate every cycle to its first seconds.
+
+    Returns
+    -------
+    list of Scenario
+    """
     runs = []
     for cycle in cycles:
         cycle = check_cycle(cycle)
@@ -174,7 +256,19 @@ def gap_scenarios(cycles: Sequence[str], ambient_c: float, *,
 
 
 def gap_frame(df: pd.DataFrame) -> pd.DataFrame:
-    """Per NMPC configuration and cycle: J, gap to that cycle's optimum (%), p50 solve (ms)."""
+    """Per NMPC configuration and cycle: J, gap to that cycle's optimum (%), p50 solve (ms).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The gap study's results frame.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per NMPC run: ``config``, ``cycle``, ``j_total``, the gap and the p50 solve
+        time.
+    """
     ok = df[df["status"] == "ok"]
     rows = []
     for r in ok[ok["controller"] == "nmpc"].to_dict("records"):
