@@ -8,8 +8,8 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from truckcool.fileio import save_figure
-from truckcool.simulation.style import controller_style
 from truckcool.report.tables import fmt, md_table
+from truckcool.simulation.style import controller_style
 from truckcool.studies.pareto import K1_REF, Front, front_points, savings
 
 AXES = (("penalty", f"temperature penalty K1 sum eps_T^2 (K1 = {K1_REF:g})"),
