@@ -60,7 +60,7 @@ class IdentificationReport:
                 "provenance": self.provenance}
 
     def metrics_json(self) -> dict:
-        """The content of ``metrics.json``: ``{signal: {window: {rmse_c, nrmse_pct, r2}}}``."""
+        """The content of ``metrics.json``: ``{signal: {window: {rmse_k, nrmse_pct, r2}}}``."""
         return self.validation.metrics
 
 

@@ -38,7 +38,7 @@ def signal_metrics(measured: np.ndarray, simulated: np.ndarray) -> dict[str, flo
     Returns
     -------
     dict
-        ``rmse_c`` (K), ``nrmse_pct`` (%), ``r2``.
+        ``rmse_k`` (K), ``nrmse_pct`` (%), ``r2``.
     """
     measured = np.asarray(measured, float)
     err = np.asarray(simulated, float) - measured
