@@ -29,7 +29,8 @@ from truckcool.simulation.loop import simulate
 from truckcool.simulation.result import SimulationResult
 
 __all__ = ["CONTROLLER_KINDS", "CaseResult", "RunConfig", "SimulationSettings",
-           "load_run_config", "make_controller", "run_case", "with_forecast"]
+           "load_run_config", "make_controller", "optimum_controller", "run_case",
+           "with_forecast"]
 
 
 def make_controller(kind: str, config: RunConfig | None = None, *,
@@ -69,6 +70,18 @@ def optimum_controller(disturbances: pd.DataFrame, config: RunConfig) -> Control
     The start point is a closed-loop run of ``[optimum] warm_start`` on the same disturbances
     and initial state (its 10 s commands; states simulated from them), or mid-range moves.
     The problem is ``[nmpc]``'s (weights, reference, T_s, rate limits) on the plant's model.
+
+    Parameters
+    ----------
+    disturbances : pandas.DataFrame
+        The run's 1 Hz disturbances (known in full: the optimum has perfect knowledge).
+    config : RunConfig
+        The run configuration (``[nmpc]``, ``[optimum]``, the plant's ``[circuit]``).
+
+    Returns
+    -------
+    Controller
+        An open-loop controller replaying the optimal moves.
 
     Raises
     ------
