@@ -20,7 +20,7 @@ def export_group() -> None:
     """Take a controller out of Python (C source, FMU)."""
 
 
-@export_group.command("nmpc")
+@export_group.command("nmpc", short_help="The NMPC step as C99 sources (and an FMU).")
 @click.option("--config", "config", type=click.Path(dir_okay=False, path_type=Path),
               help="Run configuration TOML ([nmpc], [actuators], [controller_circuit]).")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
@@ -61,7 +61,7 @@ def export_nmpc_command(config, out, fmu, no_build) -> None:
             raise click.ClickException(str(err)) from err
 
 
-@export_group.command("plant")
+@export_group.command("plant", short_help="truckcool's plant as an FMI 2.0 co-simulation FMU.")
 @click.option("--config", "config", type=click.Path(dir_okay=False, path_type=Path),
               help="Run configuration TOML ([circuit]: the plant's parameters; [simulation] "
                    "initial_state_c: the default initial state).")

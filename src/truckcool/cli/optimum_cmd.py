@@ -10,7 +10,7 @@ from truckcool.cli.outputs import no_html_option, overwrite_option
 from truckcool.cli.simulate_cmd import simulate
 
 
-@click.command("optimum")
+@click.command("optimum", short_help="The whole-cycle optimum: the best any controller could do.")
 @click.option("--cycle", default="selv-like", show_default=True,
               help="Named cycle (selv-like, vecto-long-haul, vecto-regional-delivery, "
                    "vecto-urban-delivery) or a cycle file.")
