@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from truckcool.cli.options import cycles_dir_option
 from truckcool.cli.outputs import no_html_option, overwrite_option
 from truckcool.cli.simulate_cmd import simulate
 
@@ -23,9 +24,7 @@ from truckcool.cli.simulate_cmd import simulate
               help="Output folder [default: out/<cycle>-<ambient>C-optimum].")
 @click.option("--duration", "duration_s", type=float,
               help="Only the first seconds of the cycle.")
-@click.option("--cycles-dir", type=click.Path(file_okay=False, path_type=Path),
-              envvar="TRUCKCOOL_CYCLES_DIR", help="Folder of the VECTO .vdri files "
-              "[env TRUCKCOOL_CYCLES_DIR].")
+@cycles_dir_option
 @click.option("--json", "as_json", is_flag=True, help="Print the summary JSON on stdout.")
 @overwrite_option
 @no_html_option

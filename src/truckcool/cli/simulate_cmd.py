@@ -15,6 +15,7 @@ from rich.table import Table
 
 from truckcool.cli.options import (
     cycle_map_option,
+    cycles_dir_option,
     dialect_options,
     force_option,
     given,
@@ -178,9 +179,7 @@ def _fmu_plant(plant_fmu, fmu_map, run_config):
               help="Output folder [default: out/<cycle>-<ambient>C-<controller>].")
 @click.option("--duration", "duration_s", type=float,
               help="Simulate only the first seconds of the cycle.")
-@click.option("--cycles-dir", type=click.Path(file_okay=False, path_type=Path),
-              envvar="TRUCKCOOL_CYCLES_DIR", help="Folder of the VECTO .vdri files "
-              "[env TRUCKCOOL_CYCLES_DIR].")
+@cycles_dir_option
 @click.option("--json", "as_json", is_flag=True, help="Print the summary JSON on stdout.")
 @click.option("--estimator", type=click.Choice(ESTIMATOR_KINDS), default="none",
               show_default=True, help="State estimator between plant and controller: none (all "
